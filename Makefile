@@ -1,0 +1,29 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Each creates .venv on first use.
+# torch is installed first, pinned, so that nothing later pulls a different (CUDA) build.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+TORCH := torch==2.13.0
+
+.PHONY: demo test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet $(TORCH)
+	$(PY) -m pip install --quiet -e ".[rl,test]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/drlplan demo --out out/demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_geometry.py --out benchmarks/results
+	$(PY) benchmarks/bench_maps.py --out benchmarks/results
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,152 @@
+"""The ``drlplan`` command line: parse arguments, call the library, write files, print a summary.
+
+Exit codes: 0 success, 1 the job ran but found no result (e.g. no path), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from drlplan import __version__
+from drlplan.errors import InputError
+
+MAP_HELP = "a .yaml (ROS/Nav2), .map (MovingAI), TPCAP .csv, .png/.pgm image, or builtin:NAME[:SEED]"
+DEFAULT_SCENARIO = "pocket"
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def cmd_map_info(args) -> int:
+    from drlplan.world.loader import load_map
+
+    grid = load_map(args.map, args.resolution)
+    info = grid.info()
+    if args.json:
+        print(json.dumps(info))
+    else:
+        x0, x1, y0, y1 = info["extent"]
+        print(f"{info['source']}: {info['width']} x {info['height']} cells at {info['resolution']} m "
+              f"({x1 - x0:.2f} m x {y1 - y0:.2f} m), origin {info['origin']}")
+        total = info["width"] * info["height"]
+        for key in ("occupied", "free", "unknown"):
+            print(f"  {key:9s} {info[key]:>10d}  ({100.0 * info[key] / total:5.1f} %)")
+        if info["polygons"]:
+            print(f"  exact obstacle polygons: {info['polygons']}")
+    return 0
+
+
+def cmd_map_convert(args) -> int:
+    from drlplan.world.loader import load_map
+    from drlplan.world.ros_map import save_ros_map
+
+    grid = load_map(args.map, args.resolution)
+    yaml_path, pgm_path = save_ros_map(grid, args.out)
+    print(f"wrote {yaml_path} and {pgm_path} ({grid.width} x {grid.height} cells)")
+    return 0
+
+
+def cmd_map_show(args) -> int:
+    from drlplan.viz import save_map_picture
+    from drlplan.world.loader import load_map
+
+    grid = load_map(args.map, args.resolution)
+    out = save_map_picture(grid, args.out)
+    print(f"wrote {out}")
+    return 0
+
+
+def write_scenario(name: str, seed: int, out_dir: Path, vehicle: str | None = None) -> dict[str, Path]:
+    """Generate a built-in scenario and write its map (YAML + PGM), JSON and picture into ``out_dir``."""
+    from drlplan.viz import save_map_picture
+    from drlplan.world.ros_map import save_ros_map
+    from drlplan.world.scenario_file import save_scenario
+    from drlplan.world.scenarios import make_scenario
+
+    scenario = make_scenario(name, seed, vehicle=vehicle)
+    stem = f"{name}_{seed}"
+    yaml_path, pgm_path = save_ros_map(scenario.grid, out_dir / f"{stem}.yaml")
+    json_path = save_scenario(scenario, out_dir / f"{stem}.json", map_ref=yaml_path.name)
+    png_path = save_map_picture(scenario.grid, out_dir / f"{stem}.png", vehicle=scenario.vehicle,
+                                start=scenario.start, goal=scenario.goal,
+                                title=f"scenario {name}, seed {seed}, vehicle {scenario.vehicle.name}")
+    return {"scenario": json_path, "map": yaml_path, "image": pgm_path, "picture": png_path}
+
+
+def cmd_scenario(args) -> int:
+    files = write_scenario(args.name, args.seed, Path(args.out), args.vehicle)
+    for kind, path in files.items():
+        print(f"{kind:9s} {path}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    out = Path(args.out)
+    files = write_scenario(args.scenario, args.seed, out, args.vehicle)
+    print(f"demo: built-in scenario '{args.scenario}' (seed {args.seed}) written to {out}/")
+    for kind, path in files.items():
+        print(f"  {kind:9s} {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every verb."""
+    parser = argparse.ArgumentParser(prog="drlplan", description="Path planning for car-like robots.")
+    parser.add_argument("--version", action="version", version=f"drlplan {__version__}")
+    verbs = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+
+    demo = verbs.add_parser("demo", help="run the main job on the built-in default scenario")
+    demo.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--vehicle", default=None, help="vehicle preset")
+    demo.add_argument("--out", default="out/demo", help="output folder")
+    demo.set_defaults(func=cmd_demo)
+
+    map_cmd = verbs.add_parser("map", help="inspect, convert and draw maps")
+    map_verbs = map_cmd.add_subparsers(dest="map_verb", required=True, metavar="ACTION")
+    for name, func, helptext in (("info", cmd_map_info, "print size, resolution, origin and cell counts"),
+                                 ("convert", cmd_map_convert, "save as a ROS/Nav2 YAML + PGM map"),
+                                 ("show", cmd_map_show, "draw the map to a PNG")):
+        sub = map_verbs.add_parser(name, help=helptext)
+        sub.add_argument("map", help=MAP_HELP)
+        sub.add_argument("--resolution", type=_positive_float, default=None,
+                         help="metres per cell for maps that carry none (.map: 1, .csv: 0.1, images: 0.05)")
+        if name == "info":
+            sub.add_argument("--json", action="store_true", help="print one JSON object")
+        elif name == "convert":
+            sub.add_argument("out", help="output .yaml (the .pgm is written beside it)")
+        else:
+            sub.add_argument("--out", required=True, help="output .png")
+        sub.set_defaults(func=func)
+
+    scen = verbs.add_parser("scenario", help="generate a built-in scenario (map, JSON, picture)")
+    scen.add_argument("name", help="open, clutter, maze, corridor, parking or pocket")
+    scen.add_argument("--seed", type=int, default=0)
+    scen.add_argument("--vehicle", default=None, help="vehicle preset (default, tpcap, pythonrobotics)")
+    scen.add_argument("--out", required=True, help="output folder")
+    scen.set_defaults(func=cmd_scenario)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"drlplan: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""The car: kinematic bicycle model, turning radius, rectangular footprint and named presets.
+
+State ``(x, y, theta)`` of the rear-axle centre; controls are the rear-wheel speed ``v`` and the front
+steering angle ``delta``. The paper's eq. (1) is the continuous model::
+
+    x' = v cos(theta),   y' = v sin(theta),   theta' = v tan(delta) / L
+
+and eq. (2) its discrete form over a time step ``dt``. :func:`bicycle_step` integrates eq. (1) exactly
+(constant controls over the step trace a circular arc), so the discrete model has no integration error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from drlplan.errors import InputError
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A car-like robot with a rectangular footprint referenced at the rear axle.
+
+    Lengths in metres, angles in radians, speeds in m/s. The footprint spans ``[-rear_overhang,
+    length - rear_overhang]`` along the heading and ``[-width/2, width/2]`` across it.
+    """
+
+    name: str
+    wheelbase: float
+    length: float
+    width: float
+    rear_overhang: float
+    max_steer: float
+    max_speed: float = 1.0
+    max_reverse_speed: float = 0.5
+
+    def __post_init__(self) -> None:
+        for key in ("wheelbase", "length", "width", "rear_overhang", "max_steer", "max_speed",
+                    "max_reverse_speed"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"vehicle '{self.name}': {key} must be a finite number, got {value!r}")
+        for key in ("wheelbase", "length", "width", "max_speed"):
+            if getattr(self, key) <= 0:
+                raise InputError(f"vehicle '{self.name}': {key} must be positive, got {getattr(self, key)}")
+        if self.rear_overhang < 0 or self.max_reverse_speed < 0:
+            raise InputError(f"vehicle '{self.name}': rear_overhang and max_reverse_speed must be >= 0")
+        if not 0 < self.max_steer < math.pi / 2:
+            raise InputError(f"vehicle '{self.name}': max_steer must lie in (0, pi/2) rad (below 90 degrees), "
+                             f"got {self.max_steer}")
+        if self.front_overhang < 0:
+            raise InputError(f"vehicle '{self.name}': length {self.length} is shorter than wheelbase + "
+                             f"rear_overhang ({self.wheelbase + self.rear_overhang})")
+
+    @property
+    def front_overhang(self) -> float:
+        """Distance from the front axle to the front bumper."""
+        return self.length - self.wheelbase - self.rear_overhang
+
+    @property
+    def front(self) -> float:
+        """Distance from the rear axle (the reference point) to the front bumper."""
+        return self.length - self.rear_overhang
+
+    @property
+    def min_turning_radius(self) -> float:
+        """Minimum turning radius of the rear-axle centre, ``L / tan(max_steer)``."""
+        return self.wheelbase / math.tan(self.max_steer)
+
+    @property
+    def max_curvature(self) -> float:
+        """Largest path curvature the car can follow, ``1 / min_turning_radius``."""
+        return math.tan(self.max_steer) / self.wheelbase
+
+    @property
+    def circumradius(self) -> float:
+        """Radius of the smallest circle about the rear axle that contains the footprint."""
+        return math.hypot(max(self.front, self.rear_overhang), self.width / 2)
+
+    def footprint(self, x: float, y: float, theta: float) -> np.ndarray:
+        """The footprint's four corners ``(4, 2)`` at a pose, counter-clockwise from front-left."""
+        c, s = math.cos(theta), math.sin(theta)
+        lx = np.array([self.front, -self.rear_overhang, -self.rear_overhang, self.front])
+        ly = np.array([self.width / 2, self.width / 2, -self.width / 2, -self.width / 2])
+        return np.column_stack([x + c * lx - s * ly, y + s * lx + c * ly])
+
+    def steer_for_curvature(self, kappa):
+        """Steering angle that gives path curvature ``kappa`` (inverse of ``tan(delta) / L``)."""
+        return np.arctan(np.asarray(kappa) * self.wheelbase)
+
+    def with_overrides(self, **changes) -> "Vehicle":
+        """A copy with some fields changed (validated again)."""
+        unknown = set(changes) - set(asdict(self))
+        if unknown:
+            raise InputError(f"vehicle: unknown field(s) {', '.join(sorted(unknown))}; "
+                             f"known: {', '.join(asdict(self))}")
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Fields plus the derived turning radius, for JSON outputs."""
+        return {**asdict(self), "min_turning_radius": self.min_turning_radius}
+
+
+def bicycle_step(x, y, theta, v, delta, dt: float, wheelbase: float):
+    """Advance the kinematic bicycle model by ``dt`` with constant ``v`` and ``delta`` (eq. 2, exact).
+
+    Works element-wise on floats or numpy arrays (one robot or many). Returns ``(x, y, theta)`` with
+    ``theta`` left unwrapped.
+    """
+    x, y, theta, v, delta = (np.asarray(a, dtype=np.float64) for a in (x, y, theta, v, delta))
+    kappa = np.tan(delta) / wheelbase
+    ds = v * dt
+    dtheta = ds * kappa
+    straight = np.abs(dtheta) < 1e-9
+    # sin(a + d) - sin(a) = 2 cos(a + d/2) sin(d/2): the stable form of the arc displacement.
+    chord = np.where(straight, ds * (1.0 - dtheta**2 / 24.0),
+                     2.0 * np.sin(dtheta / 2.0) / np.where(straight, 1.0, kappa))
+    mid = theta + dtheta / 2.0
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), theta + dtheta
+
+
+def bicycle_derivative(theta, v, delta, wheelbase: float):
+    """Right-hand side of eq. (1): ``(x', y', theta')`` for heading ``theta`` and controls ``v, delta``."""
+    theta, v, delta = (np.asarray(a, dtype=np.float64) for a in (theta, v, delta))
+    return v * np.cos(theta), v * np.sin(theta), v * np.tan(delta) / wheelbase
+
+
+PRESETS: dict[str, Vehicle] = {
+    # A small Ackermann robot of the paper's kind (1/10-scale chassis, Jetson Nano, 2D lidar).
+    "default": Vehicle("default", wheelbase=0.32, length=0.50, width=0.30, rear_overhang=0.09,
+                       max_steer=0.50, max_speed=1.0, max_reverse_speed=0.5),
+    # TPCAP's passenger car; the competition gives no steering limit: we use 0.75 rad (R = 3.02 m).
+    "tpcap": Vehicle("tpcap", wheelbase=2.8, length=2.8 + 0.96 + 0.929, width=1.942, rear_overhang=0.929,
+                     max_steer=0.75, max_speed=2.5, max_reverse_speed=1.0),
+    # The car of PythonRobotics' HybridAStar demo (WB 3.0, W 2.0, LF 3.3, LB 1.0, MAX_STEER 0.6).
+    "pythonrobotics": Vehicle("pythonrobotics", wheelbase=3.0, length=4.3, width=2.0, rear_overhang=1.0,
+                              max_steer=0.6, max_speed=2.0, max_reverse_speed=1.0),
+}
+
+
+def get_vehicle(name: str) -> Vehicle:
+    """A preset vehicle by name (``default``, ``tpcap``, ``pythonrobotics``)."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise InputError(f"unknown vehicle '{name}'; presets: {', '.join(PRESETS)}") from None

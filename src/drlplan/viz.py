@@ -1,0 +1,68 @@
+"""Pictures: maps, the car's footprint, poses and paths (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from drlplan.world.grid import OccupancyGrid  # noqa: E402
+
+# Occupancy shown as in RViz's "map" scheme: free light, occupied dark, unknown mid grey.
+FREE_SHADE, UNKNOWN_SHADE = 0.97, 0.72
+
+
+def grid_image(grid: OccupancyGrid) -> np.ndarray:
+    """A gray-level image (row 0 at the bottom) of the grid: occupancy darkens, unknown is mid grey."""
+    data = grid.data.astype(np.float64)
+    shade = FREE_SHADE - (FREE_SHADE - 0.05) * np.clip(data, 0, 100) / 100.0
+    shade[grid.data < 0] = UNKNOWN_SHADE
+    return shade
+
+
+def draw_map(ax, grid: OccupancyGrid) -> None:
+    """Draw the grid (and its exact polygons, if any) in world coordinates."""
+    ax.imshow(grid_image(grid), cmap="gray", vmin=0, vmax=1, origin="lower", extent=grid.extent,
+              interpolation="nearest")
+    for poly in grid.polygons or []:
+        ax.add_patch(Polygon(poly, closed=True, facecolor="none", edgecolor="#333333", linewidth=0.8))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def draw_car(ax, vehicle, pose, color: str, label: str | None = None, alpha: float = 0.35) -> None:
+    """Draw the footprint at a pose with an arrow along the heading."""
+    x, y, theta = pose
+    ax.add_patch(Polygon(vehicle.footprint(x, y, theta), closed=True, facecolor=color, edgecolor=color,
+                         alpha=alpha, linewidth=1.2, label=label))
+    arrow = 0.8 * vehicle.front
+    ax.annotate("", xy=(x + arrow * np.cos(theta), y + arrow * np.sin(theta)), xytext=(x, y),
+                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.5})
+
+
+def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, start=None, goal=None,
+                     title: str | None = None) -> Path:
+    """Write a PNG of the map, with the car drawn at ``start`` and ``goal`` when given."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    xmin, xmax, ymin, ymax = grid.extent
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    fig, ax = plt.subplots(figsize=(7, max(2.5, min(7 * aspect, 12))), dpi=120)
+    draw_map(ax, grid)
+    if vehicle is not None and start is not None:
+        draw_car(ax, vehicle, start, "#1f77b4", "start")
+    if vehicle is not None and goal is not None:
+        draw_car(ax, vehicle, goal, "#2ca02c", "goal")
+    if start is not None or goal is not None:
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title or Path(grid.source).name, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out

@@ -1,0 +1,202 @@
+"""Footprint collision checks for a rectangular car on a grid or against exact polygons.
+
+Two kinds of test, both compiled and batched over poses:
+
+* :class:`FootprintChecker` is the fast one used by search and simulation. It covers the footprint with a
+  few discs and compares them with a conservative bound of the distance field; when a disc is too close to
+  decide, it falls back to the exact rectangle-against-cells test. It is therefore never optimistic, and
+  with the fallback on (the default) it is exact.
+* :func:`exact_collides_cells` and :func:`exact_collides_polygons` are the exact tests that certify paths:
+  the rectangle against every obstacle cell square (separating axes), or against every obstacle polygon.
+
+Shapes are closed: touching an obstacle counts as a collision. The area outside the grid is an obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlplan.world.grid import OccupancyGrid
+from drlplan.world.polygon import pack_polygons, polygons_intersect, rectangle_corners
+
+
+def _as_poses(poses) -> np.ndarray:
+    arr = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=np.float64))[:, :3])
+    return arr
+
+
+class FootprintChecker:
+    """Fast, never optimistic footprint test of a vehicle on a grid (see the module docstring)."""
+
+    def __init__(self, grid: OccupancyGrid, vehicle, *, exact_fallback: bool = True,
+                 inflation: float = 0.0, discs: int | None = None):
+        self.grid = grid
+        self.vehicle = vehicle
+        self.exact_fallback = exact_fallback
+        self.inflation = float(inflation)
+        half_w = vehicle.width / 2 + self.inflation
+        front, rear = vehicle.front + self.inflation, vehicle.rear_overhang + self.inflation
+        span = front + rear
+        n = discs if discs is not None else max(1, math.ceil(span / (1.0 * half_w)))
+        seg = span / n
+        self.disc_offsets = np.array([-rear + seg * (k + 0.5) for k in range(n)])
+        self.disc_radius = math.hypot(seg / 2, half_w)
+        field = grid.distance_field
+        self._dist = field.distance
+        self._margin = field.margin
+        self._obstacles = np.ascontiguousarray(grid.obstacles)
+        self._geom = np.array([front, rear, half_w])
+
+    def collides(self, poses) -> np.ndarray:
+        """Boolean per pose: True if the footprint (possibly) hits an obstacle or leaves the map."""
+        p = _as_poses(poses)
+        g = self.grid
+        return _fast_collides(p, self._dist, self._obstacles, g.resolution, g.origin[0], g.origin[1],
+                              self._margin, self.disc_offsets, self.disc_radius, self._geom,
+                              self.exact_fallback)
+
+    def is_free(self, poses) -> bool:
+        """True if no pose collides."""
+        return not bool(self.collides(poses).any())
+
+    def clearance(self, poses) -> np.ndarray:
+        """A lower bound (metres) on each footprint's distance to the nearest obstacle, from the discs."""
+        p = _as_poses(poses)
+        g = self.grid
+        return _disc_clearance(p, self._dist, g.resolution, g.origin[0], g.origin[1], self._margin,
+                               self.disc_offsets, self.disc_radius)
+
+
+def exact_collides_cells(grid: OccupancyGrid, vehicle, poses, inflation: float = 0.0) -> np.ndarray:
+    """Exact test of the footprint rectangle against the grid's obstacle squares and the map's border."""
+    p = _as_poses(poses)
+    geom = np.array([vehicle.front + inflation, vehicle.rear_overhang + inflation,
+                     vehicle.width / 2 + inflation])
+    out = np.empty(p.shape[0], dtype=np.bool_)
+    _exact_cells(p, np.ascontiguousarray(grid.obstacles), grid.resolution, grid.origin[0], grid.origin[1],
+                 geom, out)
+    return out
+
+
+def exact_collides_polygons(polygons: list[np.ndarray], vehicle, poses, inflation: float = 0.0) -> np.ndarray:
+    """Exact test of the footprint rectangle against obstacle polygons (world coordinates)."""
+    p = _as_poses(poses)
+    verts, offsets = pack_polygons(polygons)
+    geom = np.array([vehicle.front + inflation, vehicle.rear_overhang + inflation,
+                     vehicle.width / 2 + inflation])
+    return _exact_polygons(p, verts, offsets, geom)
+
+
+@njit(cache=True)
+def _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners):
+    front, rear, hw = geom[0], geom[1], geom[2]
+    rectangle_corners(x, y, th, front, rear, hw, corners)
+    h, w = obstacles.shape
+    xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
+    ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+    if xmin <= ox or ymin <= oy or xmax >= ox + w * res or ymax >= oy + h * res:
+        return True
+    c0 = int(math.floor((xmin - ox) / res))
+    c1 = int(math.floor((xmax - ox) / res))
+    r0 = int(math.floor((ymin - oy) / res))
+    r1 = int(math.floor((ymax - oy) / res))
+    c, s = math.cos(th), math.sin(th)
+    # Rectangle's own axes: u along the heading, n across it; its extent on them about (x, y).
+    half_cell = 0.5 * res
+    reach = half_cell * (abs(c) + abs(s))  # a cell square's half-extent on either rotated axis
+    for r in range(r0, r1 + 1):
+        cy = oy + (r + 0.5) * res
+        for col in range(c0, c1 + 1):
+            if not obstacles[r, col]:
+                continue
+            cx = ox + (col + 0.5) * res
+            # x / y axes: the cell is in the bounding box by construction (closed intervals).
+            if cx - half_cell > xmax or cx + half_cell < xmin or cy - half_cell > ymax or cy + half_cell < ymin:
+                continue
+            du = (cx - x) * c + (cy - y) * s
+            dn = -(cx - x) * s + (cy - y) * c
+            if du - reach > front or du + reach < -rear:
+                continue
+            if dn - reach > hw or dn + reach < -hw:
+                continue
+            return True
+    return False
+
+
+@njit(cache=True)
+def _exact_cells(poses, obstacles, res, ox, oy, geom, out):
+    corners = np.empty((4, 2))
+    for i in range(poses.shape[0]):
+        out[i] = _rect_hits_cells(poses[i, 0], poses[i, 1], poses[i, 2], obstacles, res, ox, oy, geom, corners)
+
+
+@njit(cache=True)
+def _exact_polygons(poses, verts, offsets, geom):
+    out = np.zeros(poses.shape[0], dtype=np.bool_)
+    corners = np.empty((4, 2))
+    m = offsets.shape[0] - 1
+    bounds = np.empty((m, 4))
+    for k in range(m):
+        poly = verts[offsets[k]:offsets[k + 1]]
+        bounds[k, 0], bounds[k, 1] = poly[:, 0].min(), poly[:, 1].min()
+        bounds[k, 2], bounds[k, 3] = poly[:, 0].max(), poly[:, 1].max()
+    for i in range(poses.shape[0]):
+        rectangle_corners(poses[i, 0], poses[i, 1], poses[i, 2], geom[0], geom[1], geom[2], corners)
+        xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
+        ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+        for k in range(m):
+            if bounds[k, 0] > xmax or bounds[k, 2] < xmin or bounds[k, 1] > ymax or bounds[k, 3] < ymin:
+                continue
+            if polygons_intersect(corners, verts[offsets[k]:offsets[k + 1]]):
+                out[i] = True
+                break
+    return out
+
+
+@njit(cache=True)
+def _lookup_one(dist, res, ox, oy, x, y):
+    c = int(math.floor((x - ox) / res))
+    r = int(math.floor((y - oy) / res))
+    h, w = dist.shape
+    if 0 <= r < h and 0 <= c < w:
+        return dist[r, c]
+    return 0.0
+
+
+@njit(cache=True)
+def _fast_collides(poses, dist, obstacles, res, ox, oy, margin, offsets, radius, geom, exact_fallback):
+    out = np.empty(poses.shape[0], dtype=np.bool_)
+    corners = np.empty((4, 2))
+    for i in range(poses.shape[0]):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        c, s = math.cos(th), math.sin(th)
+        clear = True
+        for k in range(offsets.shape[0]):
+            d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin
+            if d <= radius:
+                clear = False
+                break
+        if clear:
+            out[i] = False
+        elif exact_fallback:
+            out[i] = _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
+        else:
+            out[i] = True
+    return out
+
+
+@njit(cache=True)
+def _disc_clearance(poses, dist, res, ox, oy, margin, offsets, radius):
+    out = np.empty(poses.shape[0])
+    for i in range(poses.shape[0]):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        c, s = math.cos(th), math.sin(th)
+        best = np.inf
+        for k in range(offsets.shape[0]):
+            d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin - radius
+            best = min(best, d)
+        out[i] = max(best, 0.0)
+    return out
