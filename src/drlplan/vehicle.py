@@ -86,6 +86,14 @@ class Vehicle:
         ly = np.array([self.width / 2, self.width / 2, -self.width / 2, -self.width / 2])
         return np.column_stack([x + c * lx - s * ly, y + s * lx + c * ly])
 
+    def footprints(self, poses) -> np.ndarray:
+        """Corners ``(N, 4, 2)`` of the footprint at each pose of an ``(N, >=3)`` array (vectorised)."""
+        p = np.asarray(poses, dtype=np.float64).reshape(-1, np.shape(poses)[-1])
+        c, s = np.cos(p[:, 2:3]), np.sin(p[:, 2:3])
+        lx = np.array([self.front, -self.rear_overhang, -self.rear_overhang, self.front])
+        ly = np.array([self.width / 2, self.width / 2, -self.width / 2, -self.width / 2])
+        return np.stack([p[:, 0:1] + c * lx - s * ly, p[:, 1:2] + s * lx + c * ly], axis=-1)
+
     def steer_for_curvature(self, kappa):
         """Steering angle that gives path curvature ``kappa`` (inverse of ``tan(delta) / L``)."""
         return np.arctan(np.asarray(kappa) * self.wheelbase)

@@ -66,3 +66,50 @@ def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, star
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def draw_path(ax, path: np.ndarray, color: str = "#d62728", label: str | None = None, lw: float = 1.8,
+              alpha: float = 1.0) -> None:
+    """Draw a path (N, 4): solid where it drives forward, dashed in reverse."""
+    if path is None or len(path) < 2:
+        return
+    direction = path[:, 3]
+    breaks = np.flatnonzero(direction[1:] != direction[:-1]) + 1
+    for k, piece in enumerate(np.split(np.arange(len(path)), breaks)):
+        seg = path[piece]
+        style = "-" if seg[0, 3] > 0 else "--"
+        ax.plot(seg[:, 0], seg[:, 1], style, color=color, lw=lw, alpha=alpha, label=label if k == 0 else None)
+
+
+def save_plan_picture(grid: OccupancyGrid, vehicle, result, start, goal, out: str | Path,
+                      title: str | None = None, footprint_every: float = 1.0) -> Path:
+    """Write a PNG of a planning result: map, both search trees, every candidate, the chosen path and the
+    footprint along it (one every ``footprint_every`` metres)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    xmin, xmax, ymin, ymax = grid.extent
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    fig, ax = plt.subplots(figsize=(7, max(3.0, min(7 * aspect, 12))), dpi=130)
+    draw_map(ax, grid)
+    for tree, color, label in ((result.trees[0], "#9ecae1", "start tree"), (result.trees[1], "#fdae6b", "goal tree")):
+        if len(tree) > 1:
+            ax.plot(tree[:, 0], tree[:, 1], ".", ms=1.2, color=color, label=label)
+    for k, cand in enumerate(result.candidates):
+        if cand.path is not result.path:
+            draw_path(ax, cand.path, color="#7f7f7f", lw=0.9, alpha=0.7, label="candidates" if k < 2 else None)
+    if result.path is not None:
+        path = result.path
+        dist = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1])))])
+        marks = np.searchsorted(dist, np.arange(0.0, dist[-1], footprint_every))
+        for i in marks:
+            ax.add_patch(Polygon(vehicle.footprint(*path[i, :3]), closed=True, fill=False, edgecolor="#d62728",
+                                 alpha=0.35, linewidth=0.6))
+        draw_path(ax, path, label=f"{result.planner} path")
+    draw_car(ax, vehicle, start, "#1f77b4", "start")
+    draw_car(ax, vehicle, goal, "#2ca02c", "goal")
+    ax.legend(loc="upper right", fontsize=7, markerscale=6)
+    ax.set_title(title or f"{result.planner}: {result.status}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out

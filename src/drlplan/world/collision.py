@@ -167,24 +167,26 @@ def _lookup_one(dist, res, ox, oy, x, y):
 
 
 @njit(cache=True)
+def pose_collides_nb(x, y, th, dist, obstacles, res, ox, oy, margin, offsets, radius, geom, exact_fallback,
+                     corners):
+    """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
+    c, s = math.cos(th), math.sin(th)
+    for k in range(offsets.shape[0]):
+        d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin
+        if d <= radius:
+            if exact_fallback:
+                return _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
+            return True
+    return False
+
+
+@njit(cache=True)
 def _fast_collides(poses, dist, obstacles, res, ox, oy, margin, offsets, radius, geom, exact_fallback):
     out = np.empty(poses.shape[0], dtype=np.bool_)
     corners = np.empty((4, 2))
     for i in range(poses.shape[0]):
-        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        c, s = math.cos(th), math.sin(th)
-        clear = True
-        for k in range(offsets.shape[0]):
-            d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin
-            if d <= radius:
-                clear = False
-                break
-        if clear:
-            out[i] = False
-        elif exact_fallback:
-            out[i] = _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
-        else:
-            out[i] = True
+        out[i] = pose_collides_nb(poses[i, 0], poses[i, 1], poses[i, 2], dist, obstacles, res, ox, oy, margin,
+                                  offsets, radius, geom, exact_fallback, corners)
     return out
 
 

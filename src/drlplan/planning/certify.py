@@ -1,0 +1,92 @@
+"""Independent certification of a planned path: what every path must satisfy before it is called a success.
+
+The checks use nothing of the search: the exact footprint rectangle against the map's obstacle cells (or,
+for maps made of polygons, against the polygons themselves) and the map's border, the curvature of the arc
+between consecutive poses, pose spacing, heading continuity and agreement of the motion with the direction
+flags, and both end poses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drlplan.planning.metrics import step_curvature, step_lengths
+from drlplan.planning.path import heading_change
+from drlplan.world.collision import exact_collides_cells, exact_collides_polygons
+from drlplan.world.grid import OccupancyGrid
+
+CURVATURE_SLACK = 1e-6
+HEADING_SLACK = 1e-6  # rad: chord direction against the mean heading
+SPACING_SLACK = 1e-9
+
+
+@dataclass
+class Certificate:
+    """Outcome of :func:`certify`: ``ok`` and, when not, one line per failed check."""
+
+    ok: bool
+    failures: list[str] = field(default_factory=list)
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+
+def _wrap(a):
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def certify(path: np.ndarray, grid: OccupancyGrid, vehicle, start, goal, *, max_curvature: float,
+            spacing: float, position_tolerance: float = 1e-6, yaw_tolerance: float = 1e-6) -> Certificate:
+    """Check ``path`` (N, 4) against every rule in the module docstring."""
+    fails: list[str] = []
+    path = np.asarray(path, dtype=np.float64)
+    if path.ndim != 2 or path.shape[1] != 4 or path.shape[0] < 1 or not np.isfinite(path).all():
+        return Certificate(False, ["path must be a finite (N, 4) array"])
+    if not np.isin(path[:, 3], (-1.0, 1.0)).all():
+        fails.append("direction flags must be +1 or -1")
+    s, g = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    if math.hypot(*(path[0, :2] - s[:2])) > 1e-6 or abs(_wrap(path[0, 2] - s[2])) > 1e-6:
+        fails.append("path does not begin at the start pose")
+    if math.hypot(*(path[-1, :2] - g[:2])) > position_tolerance + 1e-9 \
+            or abs(_wrap(path[-1, 2] - g[2])) > yaw_tolerance + 1e-9:
+        fails.append("path does not end within tolerance of the goal")
+
+    ds = step_lengths(path)
+    if ds.size and ds.max() > spacing + SPACING_SLACK:
+        fails.append(f"pose spacing {ds.max():.4f} m exceeds {spacing:.4f} m")
+    kappa = step_curvature(path)
+    if kappa.size and kappa.max() > max_curvature + CURVATURE_SLACK:
+        fails.append(f"curvature {kappa.max():.6f} exceeds the limit {max_curvature:.6f}")
+    moving = ds > 1e-12
+    dth = heading_change(path)
+    repeat = ~moving
+    if np.any(dth[repeat] > 1e-9):
+        fails.append("heading jumps without motion")
+    if np.any(moving & (path[1:, 3] != path[:-1, 3])):
+        fails.append("direction changes between distinct poses (a cusp must repeat its pose)")
+    if moving.any():
+        dx, dy = np.diff(path[:, 0])[moving], np.diff(path[:, 1])[moving]
+        mean_heading = path[:-1, 2][moving] + 0.5 * _wrap(np.diff(path[:, 2]))[moving]
+        direction = path[1:, 3][moving]
+        forward = np.where(direction > 0, 0.0, math.pi)
+        err = np.abs(_wrap(np.arctan2(dy, dx) - mean_heading - forward))
+        if err.max() > HEADING_SLACK:
+            fails.append(f"motion disagrees with heading or direction flags by {err.max():.2e} rad")
+
+    poses = path[:, :3]
+    if grid.polygons is not None:
+        xmin, xmax, ymin, ymax = grid.extent
+        hits = exact_collides_polygons(grid.polygons, vehicle, poses)
+        corners = vehicle.footprints(poses).reshape(-1, 2)
+        if corners[:, 0].min() <= xmin or corners[:, 0].max() >= xmax or corners[:, 1].min() <= ymin \
+                or corners[:, 1].max() >= ymax:
+            fails.append("footprint leaves the map")
+    else:
+        hits = exact_collides_cells(grid, vehicle, poses)
+    if hits.any():
+        fails.append(f"footprint collides at {int(hits.sum())} of {len(poses)} poses (first at row "
+                     f"{int(np.argmax(hits))})")
+    return Certificate(not fails, fails)

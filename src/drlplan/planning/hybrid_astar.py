@@ -1,0 +1,241 @@
+"""Hybrid A* (Dolgov et al. 2008/2010) on an occupancy grid, as Nav2's Smac Hybrid-A* planner does it.
+
+The planner is a thin driver around the compiled core in :mod:`drlplan.planning.search`: it validates the
+request, builds the motion table, the heuristics and the collision checker, runs the core in chunks while
+it watches the clock, and turns what the core found into certified paths. :class:`TwoWayHybridAStar` in
+:mod:`drlplan.planning.bidirectional` is the same driver with both trees growing.
+
+Three lines::
+
+    grid = load_map("map.yaml")
+    planner = HybridAStar(grid, get_vehicle("default"))
+    result = planner.plan((x0, y0, th0), (x1, y1, th1))
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import types as nbtypes
+from numba.typed import Dict
+
+from drlplan.errors import InputError
+from drlplan.geometry.curve_path import check_pose
+from drlplan.planning import search as core
+from drlplan.planning.certify import certify
+from drlplan.planning.heuristics import ObstacleHeuristic
+from drlplan.planning.metrics import path_metrics, quality_score
+from drlplan.planning.motion import build_motion_table
+from drlplan.planning.params import PlannerParams
+from drlplan.planning.path import extract_path_nb, sample_spacing
+from drlplan.planning.result import NO_PATH, SUCCESS, TIMEOUT, Candidate, PlanResult
+from drlplan.world.collision import FootprintChecker, exact_collides_cells, exact_collides_polygons
+from drlplan.world.grid import OccupancyGrid
+
+CHUNK = 256  # expansions per call into the compiled core between clock checks
+HEURISTIC_CACHE = 4  # obstacle heuristics kept per planner (one per goal), for replanning
+
+
+class HybridAStar:
+    """One-way Hybrid A*: a single tree from the start, analytic expansions to the goal."""
+
+    name = "hybrid-astar"
+    two_way = False
+
+    def __init__(self, grid: OccupancyGrid, vehicle, params: PlannerParams | None = None, **overrides):
+        params = (params or PlannerParams()).with_overrides(**overrides) if overrides else (params or PlannerParams())
+        if not self.two_way:
+            params = params.with_overrides(max_candidates=1)
+        radius = params.minimum_turning_radius or vehicle.min_turning_radius
+        if radius < vehicle.min_turning_radius * (1 - 1e-9):
+            raise InputError(f"planner parameter 'minimum_turning_radius' ({radius}) is below the vehicle's "
+                             f"minimum turning radius ({vehicle.min_turning_radius:.4f} m)")
+        self.grid, self.vehicle, self.params, self.radius = grid, vehicle, params, float(radius)
+        self.cell = float(params.xy_resolution or grid.resolution)
+        self.spacing = sample_spacing(grid.resolution)
+        self.motion = build_motion_table(self.radius, self.cell, params.angle_quantization_bins,
+                                         params.steering_bins, params.allow_reverse, params.primitive_length,
+                                         check_step=min(0.5 * self.cell, self.spacing))
+        self.checker = FootprintChecker(grid, vehicle)
+        self._heuristics: dict[tuple[int, int], ObstacleHeuristic] = {}
+
+    # ------------------------------------------------------------------ public API
+    def plan(self, start, goal) -> PlanResult:
+        """Plan from ``start`` to ``goal`` (x, y, theta; metres, radians)."""
+        start = self._check_endpoint("start", start)
+        goal = self._check_endpoint("goal", goal)
+        t0 = time.perf_counter()
+        state = self._initial_state(start, goal)
+        status = core.RUNNING
+        timed_out = False
+        rounds = 0
+        found: list[Candidate] = []
+        while True:
+            while status == core.RUNNING:
+                self._ensure_capacity(state)
+                status = core.run_search(*self._kernel_args(state, start, goal))
+                if status == core.RUNNING and time.perf_counter() - t0 > self.params.max_planning_time:
+                    timed_out = True
+                    break
+            found.extend(self._collect(state, start, goal))
+            rounds += 1
+            # Candidates that failed certification do not end the search while limits remain.
+            if any(c.certified for c in found) or status != core.DONE or timed_out or rounds > 20:
+                break
+            state["gc"][core.G_CANDIDATES] = 0
+            status = core.RUNNING
+        elapsed = time.perf_counter() - t0
+        return self._result(state, found, status, timed_out, elapsed, start, goal)
+
+    # ------------------------------------------------------------------ validation
+    def _check_endpoint(self, name: str, pose) -> tuple[float, float, float]:
+        pose = check_pose(name, pose)
+        x, y, th = pose
+        if not bool(self.grid.contains(x, y)):
+            xmin, xmax, ymin, ymax = self.grid.extent
+            raise InputError(f"{name} ({x:.3f}, {y:.3f}) is outside the map "
+                             f"[{xmin:.3f}, {xmax:.3f}] x [{ymin:.3f}, {ymax:.3f}]")
+        if self.grid.polygons is not None:
+            hit = bool(exact_collides_polygons(self.grid.polygons, self.vehicle, [pose])[0])
+        else:
+            hit = bool(exact_collides_cells(self.grid, self.vehicle, [pose])[0])
+        if hit:
+            raise InputError(f"{name} ({x:.3f}, {y:.3f}, {th:.3f}) is in collision: the vehicle's footprint "
+                             f"overlaps an obstacle or leaves the map")
+        return (x, y, math.remainder(th, 2 * math.pi))
+
+    # ------------------------------------------------------------------ state
+    def _heuristic_for(self, cell: tuple[int, int]) -> ObstacleHeuristic:
+        if cell not in self._heuristics:
+            if len(self._heuristics) >= HEURISTIC_CACHE:
+                self._heuristics.pop(next(iter(self._heuristics)))
+            self._heuristics[cell] = ObstacleHeuristic(self.grid.obstacles, self.grid.resolution, cell)
+        return self._heuristics[cell]
+
+    def _initial_state(self, start, goal) -> dict:
+        p, g = self.params, self.grid
+        cap = 4096
+        nodes = np.zeros((2, cap, core.NODE_FIELDS))
+        state = {
+            "nodes": nodes, "closed": np.zeros((2, cap), dtype=np.bool_),
+            "hkeys": np.zeros((2, cap)), "hvals": np.zeros((2, cap), dtype=np.int64),
+            "tc": np.zeros((2, core.TREE_COUNTERS), dtype=np.int64),
+            "gc": np.zeros(core.GLOBAL_COUNTERS, dtype=np.int64),
+            "visited": (Dict.empty(nbtypes.int64, nbtypes.int64), Dict.empty(nbtypes.int64, nbtypes.int64)),
+        }
+        goal_cell = tuple(int(v) for v in g.world_to_cell(goal[0], goal[1]))
+        start_cell = tuple(int(v) for v in g.world_to_cell(start[0], start[1]))
+        state["f0"] = self._heuristic_for(goal_cell)
+        state["f1"] = self._heuristic_for(start_cell) if self.two_way else state["f0"]
+        bridge = p.bridge_radius or 4.0 * self.radius
+        xmin, xmax, ymin, ymax = g.extent
+        bw, bh = max(1, math.ceil((xmax - xmin) / bridge)), max(1, math.ceil((ymax - ymin) / bridge))
+        state["buckets"] = np.full((2, bw * bh, core.BUCKET_SLOTS), -1, dtype=np.int64)
+        state["bcount"] = np.zeros((2, bw * bh), dtype=np.int64)
+        gw, gh = math.ceil((xmax - xmin) / self.cell), math.ceil((ymax - ymin) / self.cell)
+        state["grid"] = (g.origin[0], g.origin[1], self.cell, gw, gh, p.angle_quantization_bins, bridge, bw, bh)
+        cusp = self.radius if p.cusp_penalty is None else p.cusp_penalty
+        pr = np.zeros(core.N_PARAMS)
+        pr[core.P_REV], pr[core.P_NONSTRAIGHT], pr[core.P_CHANGE] = p.reverse_penalty, p.non_straight_penalty, \
+            p.change_penalty
+        pr[core.P_CUSP], pr[core.P_COSTPEN], pr[core.P_CLEARSCALE] = cusp, p.cost_penalty, p.clearance_scale
+        pr[core.P_RATIO], pr[core.P_MAXSHOT] = p.analytic_expansion_ratio, p.analytic_expansion_max_length
+        pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
+        pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
+        pr[core.P_STEP], pr[core.P_TRIES] = self.spacing, min(p.bridge_tries, core.BUCKET_SLOTS)
+        state["pr"] = pr
+        state["cand"] = np.zeros((p.max_candidates, 4))
+        state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
+        state["clens"] = np.zeros((p.max_candidates, 5))
+        state["start"], state["goal"] = np.array(start), np.array(goal)
+        args = self._kernel_args(state, start, goal)
+        for t, pose in ((0, start), (1, goal)):
+            key = core.cell_key(pose[0], pose[1], pose[2], *state["grid"][:6])
+            h = core._heuristic(t, pose[0], pose[1], pose[2], args[10], args[11], g.resolution, state["start"],
+                                state["goal"], self.radius, p.allow_reverse, g.origin[0], g.origin[1])
+            nodes[t, 0] = (pose[0], pose[1], pose[2], 0.0, h, -1, -1, key)
+            state["tc"][t, core.T_NODES] = 1
+            state["visited"][t][key] = 0
+            if t == 0 or self.two_way:
+                core._heap_push(state["hkeys"], state["hvals"], state["tc"], t, h, 0)
+        return state
+
+    def _ensure_capacity(self, state: dict) -> None:
+        need = CHUNK * self.motion.count + 1
+        nodes = state["nodes"]
+        if int(state["tc"][:, core.T_NODES].max()) + need > nodes.shape[1]:
+            extra = max(nodes.shape[1], need)
+            state["nodes"] = np.concatenate([nodes, np.zeros((2, extra, core.NODE_FIELDS))], axis=1)
+            state["closed"] = np.concatenate([state["closed"], np.zeros((2, extra), dtype=np.bool_)], axis=1)
+        if int(state["tc"][:, core.T_HEAP].max()) + need > state["hkeys"].shape[1]:
+            extra = max(state["hkeys"].shape[1], need)
+            state["hkeys"] = np.concatenate([state["hkeys"], np.zeros((2, extra))], axis=1)
+            state["hvals"] = np.concatenate([state["hvals"], np.zeros((2, extra), dtype=np.int64)], axis=1)
+
+    def _kernel_args(self, state: dict, start, goal) -> tuple:
+        ch = self.checker
+        coll = (ch._dist, ch._obstacles, ch.disc_offsets, ch._geom)
+        cf = (self.grid.resolution, self.grid.origin[0], self.grid.origin[1], ch._margin, ch.disc_radius)
+        m = self.motion
+        return (state["nodes"], state["closed"], state["hkeys"], state["hvals"], state["tc"], state["gc"],
+                state["visited"][0], state["visited"][1], state["buckets"], state["bcount"],
+                state["f0"].state, state["f1"].state, self.grid.resolution, coll, cf, m.curvature, m.direction,
+                m.offsets, m.length, state["grid"], state["start"], state["goal"], self.radius,
+                self.params.allow_reverse, self.two_way, state["pr"], state["cand"], state["ctypes"],
+                state["clens"], CHUNK)
+
+    # ------------------------------------------------------------------ results
+    def _collect(self, state: dict, start, goal) -> list[Candidate]:
+        out = []
+        m = self.motion
+        for k in range(int(state["gc"][core.G_CANDIDATES])):
+            n0, n1, cost, nseg = state["cand"][k]
+            path = extract_path_nb(state["nodes"], m.curvature, m.direction, m.length, int(n0), int(n1),
+                                   self.radius, state["ctypes"][k], state["clens"][k], int(nseg), self.spacing)
+            tol = self.params.tolerance
+            cert = certify(path, self.grid, self.vehicle, start, goal, max_curvature=1.0 / self.radius,
+                           spacing=self.spacing, position_tolerance=max(tol, 1e-6),
+                           yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
+            metrics = path_metrics(path, self.checker.clearance(path))
+            out.append(Candidate(path, float(cost), quality_score(metrics, self.params, self.radius), metrics,
+                                 cert.ok, cert.failures, int(state["gc"][core.G_FIRST]) if k == 0 else
+                                 int(state["gc"][core.G_EXPANSIONS])))
+        return out
+
+    def _result(self, state, found, status, timed_out, elapsed, start, goal) -> PlanResult:
+        certified = [c for c in found if c.certified]
+        best = min(certified, key=lambda c: c.score) if certified else None
+        if best is not None:
+            outcome = SUCCESS
+        elif timed_out or status == core.ITERATION_LIMIT:
+            outcome = TIMEOUT
+        else:
+            outcome = NO_PATH
+        tc, gc = state["tc"], state["gc"]
+        stats = {
+            "expansions": int(gc[core.G_EXPANSIONS]),
+            "expansions_per_tree": [int(tc[0, core.T_EXPANDED]), int(tc[1, core.T_EXPANDED])],
+            "nodes": [int(tc[0, core.T_NODES]), int(tc[1, core.T_NODES])],
+            "first_solution_expansions": int(gc[core.G_FIRST]) if found else None,
+            "analytic_shots": int(gc[core.G_SHOTS]),
+            "bridge_shots": int(gc[core.G_BRIDGE_SHOTS]),
+            "candidates": len(found),
+            "certified_candidates": len(certified),
+            "time_s": elapsed,
+            "expansions_per_s": gc[core.G_EXPANSIONS] / elapsed if elapsed > 0 else 0.0,
+            "limit": "max_planning_time" if timed_out else (
+                "max_iterations" if status == core.ITERATION_LIMIT else None),
+        }
+        partial = None
+        if best is None and self.params.terminal_partial:
+            partial = extract_path_nb(state["nodes"], self.motion.curvature, self.motion.direction,
+                                      self.motion.length, int(tc[0, core.T_BEST]), 0, self.radius,
+                                      np.zeros(5, dtype=np.int8), np.zeros(5), 0, self.spacing)
+            partial = partial if partial.shape[0] > 1 else None
+        n0, n1 = int(tc[0, core.T_NODES]), int(tc[1, core.T_NODES])
+        trees = (state["nodes"][0, :n0, :3].copy(), state["nodes"][1, :n1, :3].copy())
+        ranked = sorted(found, key=lambda c: (not c.certified, c.score))
+        return PlanResult(outcome, self.name, None if best is None else best.path,
+                          {} if best is None else best.metrics, stats, ranked, trees, partial)

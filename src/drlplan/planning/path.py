@@ -1,0 +1,103 @@
+"""Turning a joined pair of tree nodes into a densely sampled path ``(N, 4)``: x, y, theta, direction.
+
+Conventions: every row carries the direction (+1 forward, -1 reverse) of the piece of path it lies on; at a
+cusp the pose appears twice, first with the old direction, then with the new one. Consecutive rows are at
+most ``step`` metres of arc apart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlplan.geometry.curve_path import sample_segments_nb
+from drlplan.planning.search import NPARENT, NPRIM, NTH, NX, NY
+
+
+@njit(cache=True)
+def _chain(nodes, t, leaf):
+    """Node indices from tree t's root to ``leaf`` (tree 0) or from ``leaf`` to the root (tree 1)."""
+    n = 0
+    i = leaf
+    while i >= 0:
+        n += 1
+        i = int(nodes[t, i, NPARENT])
+    out = np.empty(n, dtype=np.int64)
+    i = leaf
+    for k in range(n):
+        out[n - 1 - k if t == 0 else k] = i
+        i = int(nodes[t, i, NPARENT])
+    return out
+
+
+@njit(cache=True)
+def _primitive_samples(x, y, th, kappa, signed_length, step):
+    types = np.zeros(1, dtype=np.int8)
+    lengths = np.zeros(1)
+    if kappa == 0.0:
+        radius = 1.0
+        lengths[0] = signed_length
+    else:
+        radius = 1.0 / abs(kappa)
+        types[0] = 1 if kappa > 0.0 else -1
+        lengths[0] = signed_length * abs(kappa)
+    return sample_segments_nb(x, y, th, radius, types, lengths, 1, step)
+
+
+@njit(cache=True)
+def _append(out, n, piece):
+    """Append ``piece`` to ``out[:n]``, dropping its first row where it repeats the last one in the same gear."""
+    first = 0
+    if n > 0 and piece[0, 3] == out[n - 1, 3]:
+        first = 1
+    m = piece.shape[0] - first
+    out[n:n + m] = piece[first:]
+    return n + m
+
+
+@njit(cache=True)
+def extract_path_nb(nodes, prim_curv, prim_dir, prim_len, n0, n1, radius, types, lengths, nseg, step):
+    """Sample ``start -> node n0 (tree 0) -> bridge -> node n1 (tree 1) -> goal``."""
+    chain0 = _chain(nodes, 0, n0)
+    chain1 = _chain(nodes, 1, n1)
+    pieces = []
+    for k in range(1, chain0.shape[0]):
+        a = nodes[0, chain0[k - 1]]
+        p = int(nodes[0, chain0[k], NPRIM])
+        pieces.append(_primitive_samples(a[NX], a[NY], a[NTH], prim_curv[p], prim_dir[p] * prim_len, step))
+    a = nodes[0, n0]
+    if nseg > 0:
+        pieces.append(sample_segments_nb(a[NX], a[NY], a[NTH], radius, types, lengths, nseg, step))
+    for k in range(chain1.shape[0] - 1):
+        b = nodes[1, chain1[k]]
+        p = int(nodes[1, chain1[k], NPRIM])
+        pieces.append(_primitive_samples(b[NX], b[NY], b[NTH], prim_curv[p], prim_dir[p] * prim_len, step))
+    total = 1
+    for piece in pieces:
+        total += piece.shape[0]
+    out = np.empty((total, 4))
+    n = 0
+    if len(pieces) == 0:
+        out[0, 0], out[0, 1], out[0, 2], out[0, 3] = a[NX], a[NY], a[NTH], 1.0
+        return out[:1]
+    for piece in pieces:
+        n = _append(out, n, piece)
+    return out[:n]
+
+
+def sample_spacing(resolution: float) -> float:
+    """Pose spacing of returned paths: at most 0.1 m and at most one map cell."""
+    return min(0.1, resolution) * (1.0 - 1e-9)
+
+
+def tree_poses(nodes: np.ndarray, count: int) -> np.ndarray:
+    """The poses ``(count, 3)`` of a tree's nodes (for pictures)."""
+    return np.asarray(nodes[:count, :3]).copy()
+
+
+def heading_change(path: np.ndarray) -> np.ndarray:
+    """Absolute heading change between consecutive rows (radians)."""
+    d = np.diff(path[:, 2])
+    return np.abs((d + math.pi) % (2 * math.pi) - math.pi)

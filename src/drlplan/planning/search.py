@@ -1,0 +1,395 @@
+"""The compiled search core shared by one-way Hybrid A* and the two-way search.
+
+Two trees live side by side: tree 0 grows from the start with the primitives driven forward in time, tree 1
+grows from the goal with the primitives driven backward in time (a node of tree 1 is a pose from which its
+parent is reached by the primitive stored in it). One-way Hybrid A* only ever expands tree 0; tree 1 then
+holds just the goal. A *bridge* is an exact Reeds-Shepp / Dubins shot from a tree-0 pose to a tree-1 pose,
+collision-checked along its length; the analytic expansion of Hybrid A* is the bridge to the other tree's
+root. Every collision-free bridge is a candidate path ``start -> node0 -> bridge -> node1 -> goal``.
+
+:func:`run_search` expands up to ``chunk`` nodes and returns, so the Python driver can check the clock and
+grow the arrays between calls. All state lives in the arrays passed in.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlplan.geometry.angles import wrap_angle_nb
+from drlplan.geometry.curve_path import advance_nb, to_local_nb
+from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_nb
+from drlplan.geometry.reeds_shepp import rs_length_nb, rs_solve_nb
+from drlplan.planning.heuristics import obstacle_distance_nb
+from drlplan.world.collision import pose_collides_nb
+
+# Node fields (float64 columns of ``nodes[tree]``).
+NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY = range(8)
+NODE_FIELDS = 8
+# Per-tree counters.
+T_NODES, T_HEAP, T_EXPANDED, T_SINCE_SHOT, T_BEST = range(5)
+TREE_COUNTERS = 5
+# Global counters.
+G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
+GLOBAL_COUNTERS = 5
+# Scalar parameters (``params`` array).
+(P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES) = range(15)
+N_PARAMS = 15
+# Candidate fields.
+C_NODE0, C_NODE1, C_COST, C_NSEG = range(4)
+# Return codes of run_search.
+RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
+BUCKET_SLOTS = 8
+
+
+@njit(cache=True)
+def _heap_push(keys, vals, tc, t, key, val):
+    i = int(tc[t, T_HEAP])
+    tc[t, T_HEAP] = i + 1
+    while i > 0:
+        parent = (i - 1) >> 1
+        if keys[t, parent] <= key:
+            break
+        keys[t, i] = keys[t, parent]
+        vals[t, i] = vals[t, parent]
+        i = parent
+    keys[t, i] = key
+    vals[t, i] = val
+
+
+@njit(cache=True)
+def _heap_pop(keys, vals, tc, t):
+    top = vals[t, 0]
+    n = int(tc[t, T_HEAP]) - 1
+    tc[t, T_HEAP] = n
+    if n > 0:
+        key, val = keys[t, n], vals[t, n]
+        i = 0
+        while True:
+            child = 2 * i + 1
+            if child >= n:
+                break
+            if child + 1 < n and keys[t, child + 1] < keys[t, child]:
+                child += 1
+            if keys[t, child] >= key:
+                break
+            keys[t, i] = keys[t, child]
+            vals[t, i] = vals[t, child]
+            i = child
+        keys[t, i] = key
+        vals[t, i] = val
+    return top
+
+
+@njit(cache=True)
+def cell_key(x, y, th, ox, oy, cell, gw, gh, bins):
+    """Search-cell index of a pose, or -1 outside the search grid."""
+    ix = int(math.floor((x - ox) / cell))
+    iy = int(math.floor((y - oy) / cell))
+    if ix < 0 or iy < 0 or ix >= gw or iy >= gh:
+        return -1
+    it = int(math.floor((wrap_angle_nb(th) + math.pi) / (2.0 * math.pi) * bins)) % bins
+    return (iy * gw + ix) * bins + it
+
+
+@njit(cache=True)
+def _collides(x, y, th, coll, cf, corners):
+    dist, obstacles, disc_off, geom = coll
+    res, ox, oy, margin, disc_r = cf
+    return pose_collides_nb(x, y, th, dist, obstacles, res, ox, oy, margin, disc_off, disc_r, geom, True, corners)
+
+
+@njit(cache=True)
+def _clearance(x, y, th, coll, cf):
+    dist, _, disc_off, _ = coll
+    res, ox, oy, margin, disc_r = cf
+    c, s = math.cos(th), math.sin(th)
+    h, w = dist.shape
+    best = np.inf
+    for k in range(disc_off.shape[0]):
+        col = int(math.floor((x + c * disc_off[k] - ox) / res))
+        row = int(math.floor((y + s * disc_off[k] - oy) / res))
+        d = dist[row, col] if 0 <= row < h and 0 <= col < w else 0.0
+        best = min(best, d - margin - disc_r)
+    return max(best, 0.0)
+
+
+@njit(cache=True)
+def curve_length(ax, ay, ath, bx, by, bth, radius, reverse):
+    """Obstacle-free Reeds-Shepp (``reverse``) or Dubins length (m) from pose a to pose b."""
+    x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
+    return radius * (rs_length_nb(x, y, phi) if reverse else dubins_length_nb(x, y, phi))
+
+
+@njit(cache=True)
+def _heuristic(t, x, y, th, f0, f1, res2d, start, goal, radius, reverse, cell_ox, cell_oy):
+    col = int(math.floor((x - cell_ox) / res2d))
+    row = int(math.floor((y - cell_oy) / res2d))
+    if t == 0:
+        h2 = obstacle_distance_nb(f0[0], f0[1], f0[2], f0[3], f0[4], f0[5], res2d, col, row)
+        hc = curve_length(x, y, th, goal[0], goal[1], goal[2], radius, reverse)
+    else:
+        h2 = obstacle_distance_nb(f1[0], f1[1], f1[2], f1[3], f1[4], f1[5], res2d, col, row)
+        hc = curve_length(start[0], start[1], start[2], x, y, th, radius, reverse)
+    return max(h2, hc)
+
+
+@njit(cache=True)
+def _motion_cost(length, kappa, direction, prev_kappa, prev_dir, has_prev, pr):
+    mult = 1.0
+    if kappa != 0.0:
+        mult = pr[P_NONSTRAIGHT]
+        if has_prev and prev_kappa * kappa < 0.0:
+            mult += pr[P_CHANGE]
+    if direction < 0.0:
+        mult *= pr[P_REV]
+    cost = length * mult
+    if has_prev and prev_dir != direction:
+        cost += pr[P_CUSP]
+    return cost
+
+
+@njit(cache=True)
+def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_in, dir_out):
+    """Try the exact curve from pose a to pose b.
+
+    Returns ``(ok, cost, n, types, lengths)``; ``dir_in`` / ``dir_out`` are the directions driven into a and
+    out of b (0: none), charged a cusp penalty when the curve changes gear against them.
+    """
+    x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
+    types = np.zeros(5, dtype=np.int8)
+    lengths = np.zeros(5)
+    if reverse:
+        n, ty, le = rs_solve_nb(x, y, phi)
+    else:
+        n, ty, le = dubins_solve_nb(x, y, phi)
+    total = 0.0
+    for i in range(n):
+        types[i] = ty[i]
+        lengths[i] = le[i]
+        total += abs(le[i])
+    if total * radius > pr[P_MAXSHOT]:
+        return False, np.inf, n, types, lengths
+    cost = 0.0
+    prev_dir = dir_in
+    prev_kappa = 0.0
+    has_prev = dir_in != 0.0
+    for i in range(n):
+        if lengths[i] == 0.0:
+            continue
+        d = 1.0 if lengths[i] > 0.0 else -1.0
+        kappa = types[i] / radius
+        cost += _motion_cost(abs(lengths[i]) * radius, kappa, d, prev_kappa, prev_dir, has_prev, pr)
+        prev_dir, prev_kappa, has_prev = d, kappa, True
+    if dir_out != 0.0 and has_prev and dir_out != prev_dir:
+        cost += pr[P_CUSP]
+    # Collision check along the curve, at most ``step`` metres apart.
+    step = pr[P_STEP]
+    px, py, pth = ax, ay, ath
+    for i in range(n):
+        if lengths[i] == 0.0:
+            continue
+        seg = abs(lengths[i]) * radius
+        m = max(1, int(math.ceil(seg / step)))
+        for j in range(1, m + 1):
+            qx, qy, qth = advance_nb(px, py, pth, types[i], lengths[i] * (j / m), radius)
+            if _collides(qx, qy, qth, coll, cf, corners):
+                return False, np.inf, n, types, lengths
+        px, py, pth = advance_nb(px, py, pth, types[i], lengths[i], radius)
+    return True, cost, n, types, lengths
+
+
+@njit(cache=True)
+def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, n, types, lengths):
+    k = int(gc[G_CANDIDATES])
+    for i in range(k):  # the same path found twice is not a new candidate
+        if abs(cand[i, C_COST] - cost) <= 1e-9 * max(1.0, cost):
+            return False
+    if k >= cand.shape[0]:
+        return False
+    cand[k, C_NODE0], cand[k, C_NODE1], cand[k, C_COST], cand[k, C_NSEG] = n0, n1, cost, n
+    ctypes[k, :] = types
+    clens[k, :] = lengths
+    gc[G_CANDIDATES] = k + 1
+    if k == 0:
+        gc[G_FIRST] = gc[G_EXPANSIONS]
+    return True
+
+
+@njit(cache=True)
+def _bucket_index(x, y, ox, oy, size, bw, bh):
+    bx = int(math.floor((x - ox) / size))
+    by = int(math.floor((y - oy) / size))
+    if bx < 0 or by < 0 or bx >= bw or by >= bh:
+        return -1
+    return by * bw + bx
+
+
+@njit(cache=True)
+def _bucket_add(buckets, bcount, t, b, node):
+    if b < 0:
+        return
+    k = bcount[t, b]
+    buckets[t, b, k % BUCKET_SLOTS] = node
+    bcount[t, b] = k + 1
+
+
+@njit(cache=True)
+def _node_dir(nodes, t, i, prim_dir):
+    p = int(nodes[t, i, NPRIM])
+    return 0.0 if p < 0 else prim_dir[p]
+
+
+@njit(cache=True)
+def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, coll, cf, corners,
+              cand, ctypes, clens, gc):
+    """Bridge node i of tree t with node j of the other tree; record a candidate when it is free."""
+    n0, n1 = (i, j) if t == 0 else (j, i)
+    a = nodes[0, n0]
+    b = nodes[1, n1]
+    ok, cost, n, types, lengths = shot(a[NX], a[NY], a[NTH], b[NX], b[NY], b[NTH], radius, reverse, pr, coll,
+                                       cf, corners, _node_dir(nodes, 0, n0, prim_dir),
+                                       _node_dir(nodes, 1, n1, prim_dir))
+    if start_goal_root:
+        gc[G_SHOTS] += 1
+    else:
+        gc[G_BRIDGE_SHOTS] += 1
+    if ok:
+        _add_candidate(cand, ctypes, clens, gc, n0, n1, a[NG] + b[NG] + cost, n, types, lengths)
+    return ok
+
+
+@njit(cache=True)
+def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets, bcount, f0, f1, res2d, coll, cf,
+               prim_curv, prim_dir, prim_offs, prim_len, grid, start, goal, radius, reverse, two_way, pr,
+               cand, ctypes, clens, chunk):
+    """Expand up to ``chunk`` nodes; see the module docstring. Returns RUNNING, DONE, EXHAUSTED or
+    ITERATION_LIMIT."""
+    ox, oy, cell, gw, gh, bins, bsize, bw, bh = grid
+    corners = np.empty((4, 2))
+    n_prims = prim_curv.shape[0]
+    max_iter = pr[P_MAXITER]
+    for _ in range(chunk):
+        limit = max_iter
+        if gc[G_CANDIDATES] > 0:
+            limit = min(max_iter, math.ceil(pr[P_FACTOR] * max(gc[G_FIRST], 1.0)))
+            if gc[G_CANDIDATES] >= cand.shape[0] or gc[G_EXPANSIONS] >= limit:
+                return DONE
+        elif gc[G_EXPANSIONS] >= max_iter:
+            return ITERATION_LIMIT
+        # Pick the tree: alternate in the two-way search, skipping an empty one.
+        t = 0
+        if two_way:
+            t = int(gc[G_EXPANSIONS]) % 2
+            if tc[t, T_HEAP] == 0:
+                t = 1 - t
+        if tc[t, T_HEAP] == 0:
+            return DONE if gc[G_CANDIDATES] > 0 else EXHAUSTED
+        i = _heap_pop(hkeys, hvals, tc, t)
+        if closed[t, i]:
+            continue
+        visited = visited0 if t == 0 else visited1
+        key = int(nodes[t, i, NKEY])
+        if visited[key] != i:  # superseded by a cheaper node in the same cell
+            continue
+        closed[t, i] = True
+        gc[G_EXPANSIONS] += 1
+        tc[t, T_EXPANDED] += 1
+        node = nodes[t, i]
+        x, y, th, g = node[NX], node[NY], node[NTH], node[NG]
+        h_cells = node[NH] / cell
+        # Analytic expansion: a shot at the other tree's root, more often near it.
+        tc[t, T_SINCE_SHOT] += 1
+        if tc[t, T_SINCE_SHOT] >= max(1.0, math.floor(h_cells / max(pr[P_RATIO], 1e-9))):
+            tc[t, T_SINCE_SHOT] = 0
+            _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, cand, ctypes,
+                      clens, gc)
+        # Bridges to the other tree's nearest recent nodes.
+        if two_way:
+            o = 1 - t
+            bx = int(math.floor((x - ox) / bsize))
+            by = int(math.floor((y - oy) / bsize))
+            tries = int(pr[P_TRIES])
+            best_j = np.full(tries, -1, dtype=np.int64)
+            best_d = np.full(tries, np.inf)
+            for yy in range(max(by - 1, 0), min(by + 2, bh)):
+                for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
+                    b = yy * bw + xx
+                    for s in range(min(bcount[o, b], BUCKET_SLOTS)):
+                        j = buckets[o, b, s]
+                        if j == 0:
+                            continue  # the root is the analytic expansion's business
+                        d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y)
+                        if d > pr[P_BRIDGE_R]:
+                            continue
+                        # keep the nearest few (insertion into a tiny sorted list)
+                        k = tries - 1
+                        if d >= best_d[k]:
+                            continue
+                        while k > 0 and best_d[k - 1] > d:
+                            best_d[k] = best_d[k - 1]
+                            best_j[k] = best_j[k - 1]
+                            k -= 1
+                        best_d[k] = d
+                        best_j[k] = j
+            for k in range(tries):
+                if best_j[k] < 0:
+                    break
+                _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, cand,
+                          ctypes, clens, gc)
+        # Successors.
+        p_in = int(node[NPRIM])
+        has_prev = p_in >= 0
+        prev_kappa = prim_curv[p_in] if has_prev else 0.0
+        prev_dir = prim_dir[p_in] if has_prev else 0.0
+        c, s = math.cos(th), math.sin(th)
+        sign = 1.0 if t == 0 else -1.0
+        for p in range(n_prims):
+            offs = prim_offs[p]
+            last = offs.shape[0] - 1
+            # Tree 1 drives the primitive backward in time: (dx, dy, dtheta) -> (-dx, dy, -dtheta).
+            dxe, dye, dthe = sign * offs[last, 0], offs[last, 1], sign * offs[last, 2]
+            nx = x + c * dxe - s * dye
+            ny = y + s * dxe + c * dye
+            nth = wrap_angle_nb(th + dthe)
+            nkey = cell_key(nx, ny, nth, ox, oy, cell, gw, gh, bins)
+            if nkey < 0 or nkey == key:
+                continue
+            step_cost = _motion_cost(prim_len, prim_curv[p], prim_dir[p], prev_kappa, prev_dir, has_prev, pr)
+            if pr[P_COSTPEN] > 0.0:
+                clear = _clearance(nx, ny, nth, coll, cf)
+                step_cost *= 1.0 + pr[P_COSTPEN] * max(0.0, 1.0 - clear / pr[P_CLEARSCALE])
+            ng = g + step_cost
+            if nkey in visited:
+                old = visited[nkey]
+                if closed[t, old] or nodes[t, old, NG] <= ng:
+                    continue
+            hit = False
+            for q in range(last + 1):
+                qx, qy, qth = sign * offs[q, 0], offs[q, 1], sign * offs[q, 2]
+                if _collides(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, coll, cf, corners):
+                    hit = True
+                    break
+            if hit:
+                continue
+            h = _heuristic(t, nx, ny, nth, f0, f1, res2d, start, goal, radius, reverse, ox, oy)
+            if not math.isfinite(h):
+                continue
+            k = int(tc[t, T_NODES])
+            nodes[t, k, NX], nodes[t, k, NY], nodes[t, k, NTH] = nx, ny, nth
+            nodes[t, k, NG], nodes[t, k, NH], nodes[t, k, NPARENT] = ng, h, i
+            nodes[t, k, NPRIM], nodes[t, k, NKEY] = p, nkey
+            closed[t, k] = False
+            tc[t, T_NODES] = k + 1
+            visited[nkey] = k
+            _heap_push(hkeys, hvals, tc, t, ng + h, k)
+            _bucket_add(buckets, bcount, t, _bucket_index(nx, ny, ox, oy, bsize, bw, bh), k)
+            if t == 0 and h < nodes[0, int(tc[0, T_BEST]), NH]:
+                tc[0, T_BEST] = k
+            if t == 0 and pr[P_TOL] > 0.0 and math.hypot(nx - goal[0], ny - goal[1]) <= pr[P_TOL] \
+                    and abs(wrap_angle_nb(nth - goal[2])) <= pr[P_YAWTOL]:
+                _add_candidate(cand, ctypes, clens, gc, k, 0, ng, 0, np.zeros(5, dtype=np.int8), np.zeros(5))
+    return RUNNING
