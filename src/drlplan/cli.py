@@ -90,13 +90,79 @@ def cmd_scenario(args) -> int:
     return 0
 
 
+def plan_problem(problem, planner: str, params, out_json: Path | None, plot: Path | None):
+    """Plan one problem and write its JSON and picture; returns the result."""
+    from drlplan.io.plan_file import plan_document, write_json_atomic
+    from drlplan.planning import make_planner
+    from drlplan.viz import save_plan_picture
+
+    result = make_planner(planner, problem.grid, problem.vehicle, params).plan(problem.start, problem.goal)
+    if out_json is not None:
+        write_json_atomic(plan_document(result, problem.vehicle, problem.start, problem.goal, params), out_json)
+    if plot is not None:
+        m = result.metrics
+        title = (f"{problem.name}: {planner} {result.status}" + (
+            f", {m['length']:.2f} m, {m['cusps']} cusps" if result.success else "")
+            + f", {result.stats['expansions']} expansions, {1e3 * result.stats['time_s']:.1f} ms")
+        save_plan_picture(problem.grid, problem.vehicle, result, problem.start, problem.goal, plot, title=title)
+    return result
+
+
+def _summary_line(result) -> str:
+    st, m = result.stats, result.metrics
+    text = f"{result.planner:13s} {result.status:8s} {st['expansions']:7d} expansions {1e3 * st['time_s']:8.1f} ms"
+    if result.success:
+        text += f"  length {m['length']:7.2f} m  cusps {m['cusps']}  candidates {st['candidates']}"
+    return text
+
+
+def _planner_params(args):
+    from drlplan.planning import PlannerParams, load_params
+
+    params = load_params(args.params) if getattr(args, "params", None) else PlannerParams()
+    if getattr(args, "max_time", None) is not None:
+        params = params.with_overrides(max_planning_time=args.max_time)
+    return params
+
+
+def cmd_plan(args) -> int:
+    from drlplan.planning.problem import load_problem
+
+    problem = load_problem(args.map, start=args.start, goal=args.goal, vehicle=args.vehicle,
+                           resolution=args.resolution)
+    result = plan_problem(problem, args.planner, _planner_params(args), Path(args.out),
+                          Path(args.plot) if args.plot else None)
+    print(_summary_line(result))
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    return 0 if result.success else 1
+
+
 def cmd_demo(args) -> int:
+    from drlplan.io.plan_file import write_json_atomic
+    from drlplan.planning.problem import load_problem
+
     out = Path(args.out)
     files = write_scenario(args.scenario, args.seed, out, args.vehicle)
-    print(f"demo: built-in scenario '{args.scenario}' (seed {args.seed}) written to {out}/")
-    for kind, path in files.items():
+    problem = load_problem(f"builtin:{args.scenario}:{args.seed}", vehicle=args.vehicle)
+    print(f"demo: built-in scenario '{args.scenario}' (seed {args.seed}, vehicle {problem.vehicle.name}) "
+          f"in {out}/")
+    params = _planner_params(args)
+    results = {}
+    for planner, stem in (("two-way", "plan"), ("hybrid-astar", "plan_hybrid_astar")):
+        results[planner] = plan_problem(problem, planner, params, out / f"{stem}.json", out / f"{stem}.png")
+        print("  " + _summary_line(results[planner]))
+    one, two = results["hybrid-astar"].stats, results["two-way"].stats
+    comparison = {"scenario": args.scenario, "seed": args.seed,
+                  "hybrid_astar": one, "two_way": two,
+                  "expansion_ratio": one["expansions"] / max(two["expansions"], 1),
+                  "time_ratio": one["time_s"] / max(two["time_s"], 1e-9)}
+    write_json_atomic(comparison, out / "comparison.json")
+    print(f"  one-way / two-way: {comparison['expansion_ratio']:.1f}x expansions, "
+          f"{comparison['time_ratio']:.1f}x time")
+    for kind, path in {**files, "plan": out / "plan.json", "plot": out / "plan.png",
+                       "compare": out / "comparison.json"}.items():
         print(f"  {kind:9s} {path}")
-    return 0
+    return 0 if results["two-way"].success else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -110,7 +176,22 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--vehicle", default=None, help="vehicle preset")
     demo.add_argument("--out", default="out/demo", help="output folder")
+    demo.add_argument("--params", default=None, help="planner parameters YAML")
+    demo.add_argument("--max-time", type=_positive_float, default=None, help="max_planning_time in seconds")
     demo.set_defaults(func=cmd_demo)
+
+    plan = verbs.add_parser("plan", help="plan a path with the two-way search or Hybrid A*")
+    plan.add_argument("--map", required=True, help=MAP_HELP + ", or a scenario .json")
+    plan.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "THETA"), help="metres, radians")
+    plan.add_argument("--goal", type=float, nargs=3, metavar=("X", "Y", "THETA"), help="metres, radians")
+    plan.add_argument("--planner", default="two-way", choices=("two-way", "hybrid-astar"))
+    plan.add_argument("--vehicle", default=None, help="vehicle preset (default, tpcap, pythonrobotics)")
+    plan.add_argument("--params", default=None, help="planner parameters YAML (flat or a Nav2 params file)")
+    plan.add_argument("--max-time", type=_positive_float, default=None, help="max_planning_time in seconds")
+    plan.add_argument("--resolution", type=_positive_float, default=None, help="for maps that carry none")
+    plan.add_argument("--out", required=True, help="output plan.json")
+    plan.add_argument("--plot", default=None, help="output picture (PNG)")
+    plan.set_defaults(func=cmd_plan)
 
     map_cmd = verbs.add_parser("map", help="inspect, convert and draw maps")
     map_verbs = map_cmd.add_subparsers(dest="map_verb", required=True, metavar="ACTION")

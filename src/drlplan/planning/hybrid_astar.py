@@ -38,6 +38,27 @@ CHUNK = 256  # expansions per call into the compiled core between clock checks
 HEURISTIC_CACHE = 4  # obstacle heuristics kept per planner (one per goal), for replanning
 
 
+_WARM = False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel the planners use, once per process, by planning
+    a tiny problem with each; planning times reported afterwards are free of compilation."""
+    global _WARM
+    if _WARM:
+        return
+    _WARM = True
+    from drlplan.planning.bidirectional import TwoWayHybridAStar
+    from drlplan.vehicle import Vehicle
+
+    data = np.zeros((40, 40), dtype=np.int8)
+    data[18:22, 18:22] = 100
+    grid = OccupancyGrid(data, 0.25, source="<warm-up>")
+    car = Vehicle("warm-up", wheelbase=0.5, length=0.8, width=0.4, rear_overhang=0.15, max_steer=0.6)
+    for planner in (HybridAStar, TwoWayHybridAStar):
+        planner(grid, car).plan((2.0, 2.0, 0.0), (8.0, 8.0, 1.5))
+
+
 class HybridAStar:
     """One-way Hybrid A*: a single tree from the start, analytic expansions to the goal."""
 
@@ -55,11 +76,19 @@ class HybridAStar:
         self.grid, self.vehicle, self.params, self.radius = grid, vehicle, params, float(radius)
         self.cell = float(params.xy_resolution or grid.resolution)
         self.spacing = sample_spacing(grid.resolution)
+        # The search checks poses half a cell apart; returned paths are certified at the finer spacing.
+        self.check_step = max(0.5 * self.cell, self.spacing)
         self.motion = build_motion_table(self.radius, self.cell, params.angle_quantization_bins,
                                          params.steering_bins, params.allow_reverse, params.primitive_length,
-                                         check_step=min(0.5 * self.cell, self.spacing))
+                                         check_step=self.check_step)
         self.checker = FootprintChecker(grid, vehicle)
+        # The 2D heuristic follows the footprint's centre, which keeps min(width, length) / 2 from obstacles:
+        # cells closer than that (less a cell, to stay conservative) are blocked for it.
+        self.centre_offset = 0.5 * (vehicle.front - vehicle.rear_overhang)
+        inscribed = 0.5 * min(vehicle.width, vehicle.length) - grid.resolution
+        self._blocked = grid.distance_field.distance < max(inscribed, 0.0) if inscribed > 0 else grid.obstacles
         self._heuristics: dict[tuple[int, int], ObstacleHeuristic] = {}
+        warm_up()
 
     # ------------------------------------------------------------------ public API
     def plan(self, start, goal) -> PlanResult:
@@ -111,7 +140,7 @@ class HybridAStar:
         if cell not in self._heuristics:
             if len(self._heuristics) >= HEURISTIC_CACHE:
                 self._heuristics.pop(next(iter(self._heuristics)))
-            self._heuristics[cell] = ObstacleHeuristic(self.grid.obstacles, self.grid.resolution, cell)
+            self._heuristics[cell] = ObstacleHeuristic(self._blocked, self.grid.resolution, cell)
         return self._heuristics[cell]
 
     def _initial_state(self, start, goal) -> dict:
@@ -125,8 +154,9 @@ class HybridAStar:
             "gc": np.zeros(core.GLOBAL_COUNTERS, dtype=np.int64),
             "visited": (Dict.empty(nbtypes.int64, nbtypes.int64), Dict.empty(nbtypes.int64, nbtypes.int64)),
         }
-        goal_cell = tuple(int(v) for v in g.world_to_cell(goal[0], goal[1]))
-        start_cell = tuple(int(v) for v in g.world_to_cell(start[0], start[1]))
+        goal_cell, start_cell = (tuple(int(v) for v in g.world_to_cell(
+            p_[0] + self.centre_offset * math.cos(p_[2]), p_[1] + self.centre_offset * math.sin(p_[2])))
+            for p_ in (goal, start))
         state["f0"] = self._heuristic_for(goal_cell)
         state["f1"] = self._heuristic_for(start_cell) if self.two_way else state["f0"]
         bridge = p.bridge_radius or 4.0 * self.radius
@@ -144,17 +174,19 @@ class HybridAStar:
         pr[core.P_RATIO], pr[core.P_MAXSHOT] = p.analytic_expansion_ratio, p.analytic_expansion_max_length
         pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
         pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
-        pr[core.P_STEP], pr[core.P_TRIES] = self.spacing, min(p.bridge_tries, core.BUCKET_SLOTS)
+        pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
+        pr[core.P_HOFF] = self.centre_offset
         state["pr"] = pr
-        state["cand"] = np.zeros((p.max_candidates, 4))
+        state["cand"] = np.zeros((p.max_candidates, core.CANDIDATE_FIELDS))
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
         state["clens"] = np.zeros((p.max_candidates, 5))
         state["start"], state["goal"] = np.array(start), np.array(goal)
         args = self._kernel_args(state, start, goal)
         for t, pose in ((0, start), (1, goal)):
             key = core.cell_key(pose[0], pose[1], pose[2], *state["grid"][:6])
-            h = core._heuristic(t, pose[0], pose[1], pose[2], args[10], args[11], g.resolution, state["start"],
-                                state["goal"], self.radius, p.allow_reverse, g.origin[0], g.origin[1])
+            h = core.heuristic(t, pose[0], pose[1], pose[2], args[10], args[11], g.resolution, state["start"],
+                               state["goal"], self.radius, p.allow_reverse, g.origin[0], g.origin[1],
+                               self.centre_offset)
             nodes[t, 0] = (pose[0], pose[1], pose[2], 0.0, h, -1, -1, key)
             state["tc"][t, core.T_NODES] = 1
             state["visited"][t][key] = 0
@@ -191,7 +223,7 @@ class HybridAStar:
         out = []
         m = self.motion
         for k in range(int(state["gc"][core.G_CANDIDATES])):
-            n0, n1, cost, nseg = state["cand"][k]
+            n0, n1, cost, nseg, found_at = state["cand"][k]
             path = extract_path_nb(state["nodes"], m.curvature, m.direction, m.length, int(n0), int(n1),
                                    self.radius, state["ctypes"][k], state["clens"][k], int(nseg), self.spacing)
             tol = self.params.tolerance
@@ -200,8 +232,7 @@ class HybridAStar:
                            yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
             metrics = path_metrics(path, self.checker.clearance(path))
             out.append(Candidate(path, float(cost), quality_score(metrics, self.params, self.radius), metrics,
-                                 cert.ok, cert.failures, int(state["gc"][core.G_FIRST]) if k == 0 else
-                                 int(state["gc"][core.G_EXPANSIONS])))
+                                 cert.ok, cert.failures, int(found_at)))
         return out
 
     def _result(self, state, found, status, timed_out, elapsed, start, goal) -> PlanResult:

@@ -36,10 +36,11 @@ G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
 GLOBAL_COUNTERS = 5
 # Scalar parameters (``params`` array).
 (P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
- P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES) = range(15)
-N_PARAMS = 15
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF) = range(16)
+N_PARAMS = 16
 # Candidate fields.
-C_NODE0, C_NODE1, C_COST, C_NSEG = range(4)
+C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND = range(5)
+CANDIDATE_FIELDS = 5
 # Return codes of run_search.
 RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
 BUCKET_SLOTS = 8
@@ -125,9 +126,10 @@ def curve_length(ax, ay, ath, bx, by, bth, radius, reverse):
 
 
 @njit(cache=True)
-def _heuristic(t, x, y, th, f0, f1, res2d, start, goal, radius, reverse, cell_ox, cell_oy):
-    col = int(math.floor((x - cell_ox) / res2d))
-    row = int(math.floor((y - cell_oy) / res2d))
+def heuristic(t, x, y, th, f0, f1, res2d, start, goal, radius, reverse, cell_ox, cell_oy, centre_offset):
+    """max(2D distance of the footprint's centre, curve length of the rear axle) to tree t's target."""
+    col = int(math.floor((x + centre_offset * math.cos(th) - cell_ox) / res2d))
+    row = int(math.floor((y + centre_offset * math.sin(th) - cell_oy) / res2d))
     if t == 0:
         h2 = obstacle_distance_nb(f0[0], f0[1], f0[2], f0[3], f0[4], f0[5], res2d, col, row)
         hc = curve_length(x, y, th, goal[0], goal[1], goal[2], radius, reverse)
@@ -211,6 +213,7 @@ def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, n, types, lengths):
     if k >= cand.shape[0]:
         return False
     cand[k, C_NODE0], cand[k, C_NODE1], cand[k, C_COST], cand[k, C_NSEG] = n0, n1, cost, n
+    cand[k, C_FOUND] = gc[G_EXPANSIONS]
     ctypes[k, :] = types
     clens[k, :] = lengths
     gc[G_CANDIDATES] = k + 1
@@ -307,8 +310,11 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             tc[t, T_SINCE_SHOT] = 0
             _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, cand, ctypes,
                       clens, gc)
-        # Bridges to the other tree's nearest recent nodes.
+        # Bridges to the other tree's most promising recent nodes.
         if two_way:
+            best_cost = np.inf
+            for k in range(int(gc[G_CANDIDATES])):
+                best_cost = min(best_cost, cand[k, C_COST])
             o = 1 - t
             bx = int(math.floor((x - ox) / bsize))
             by = int(math.floor((y - oy) / bsize))
@@ -324,6 +330,11 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                             continue  # the root is the analytic expansion's business
                         d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y)
                         if d > pr[P_BRIDGE_R]:
+                            continue
+                        # Rank partners by a cheap estimate of the joined path's cost: the gap, the heading
+                        # mismatch (a misaligned bridge needs turns or cusps) and the partner's cost to its root.
+                        d += radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th)) + nodes[o, j, NG]
+                        if g + d >= best_cost:
                             continue
                         # keep the nearest few (insertion into a tiny sorted list)
                         k = tries - 1
@@ -375,7 +386,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                     break
             if hit:
                 continue
-            h = _heuristic(t, nx, ny, nth, f0, f1, res2d, start, goal, radius, reverse, ox, oy)
+            h = heuristic(t, nx, ny, nth, f0, f1, res2d, start, goal, radius, reverse, ox, oy, pr[P_HOFF])
             if not math.isfinite(h):
                 continue
             k = int(tc[t, T_NODES])

@@ -1,0 +1,1 @@
+"""File formats for results: plans as JSON and CSV."""

@@ -1,0 +1,67 @@
+"""Plans on disk: ``plan.json`` (status, vehicle, path, metrics, stats, candidates) and a CSV of poses."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def _clean(value):
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def plan_document(result, vehicle, start, goal, params=None) -> dict:
+    """The ``plan.json`` mapping of a planning result."""
+    path = [] if result.path is None else [[float(x), float(y), float(t), int(d)] for x, y, t, d in result.path]
+    doc = {
+        "status": result.status,
+        "planner": result.planner,
+        "start": list(start),
+        "goal": list(goal),
+        "vehicle": {k: vehicle.to_dict()[k] for k in ("name", "wheelbase", "length", "width", "rear_overhang",
+                                                       "max_steer", "min_turning_radius")},
+        "path": path,
+        "metrics": result.metrics,
+        "stats": result.stats,
+        "candidates": [c.summary() for c in result.candidates],
+    }
+    if params is not None:
+        doc["params"] = params.to_dict()
+    return _clean(doc)
+
+
+def write_json_atomic(doc: dict, out: str | Path) -> Path:
+    """Write JSON to ``out`` through a temporary file and a rename, so a reader never sees half a file."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(_clean(doc), fh, indent=1)
+        fh.write("\n")
+    os.replace(tmp, out)
+    return out
+
+
+def write_path_csv(path: np.ndarray, out: str | Path) -> Path:
+    """Write poses as CSV with the header ``x,y,theta,direction``."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(out, np.asarray(path), delimiter=",", header="x,y,theta,direction", comments="",
+               fmt=["%.6f", "%.6f", "%.6f", "%d"])
+    return out

@@ -1,0 +1,265 @@
+"""Hybrid A* and the two-way search: each piece against a simple reference, then whole plans certified."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from drlplan.errors import InputError
+from drlplan.geometry import reeds_shepp_path
+from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar, certify, load_params, quality_score
+from drlplan.planning.heuristics import ObstacleHeuristic
+from drlplan.planning.motion import arc_offset, build_motion_table
+from drlplan.planning import search as core
+from drlplan.vehicle import bicycle_step, get_vehicle
+from drlplan.world.grid import OccupancyGrid
+from drlplan.world.scenarios import make_scenario
+
+CAR = get_vehicle("default")
+
+
+def box_grid(shape=(120, 160), res=0.05, wall_at=None):
+    data = np.zeros(shape, dtype=np.int8)
+    data[[0, -1], :] = 100
+    data[:, [0, -1]] = 100
+    if wall_at is not None:
+        data[: shape[0] * 2 // 3, wall_at:wall_at + 3] = 100
+    return OccupancyGrid(data, res)
+
+
+def reference_dijkstra(blocked, res, goal):
+    h, w = blocked.shape
+    rows, cols, weights = [], [], []
+    for r in range(h):
+        for c in range(w):
+            if blocked[r, c]:
+                continue
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    rr, cc = r + dr, c + dc
+                    if (dr or dc) and 0 <= rr < h and 0 <= cc < w and not blocked[rr, cc]:
+                        if dr and dc and (blocked[r, cc] or blocked[rr, c]):
+                            continue
+                        rows.append(r * w + c)
+                        cols.append(rr * w + cc)
+                        weights.append(res * (math.sqrt(2) if dr and dc else 1.0))
+    graph = coo_matrix((weights, (rows, cols)), shape=(h * w, h * w)).tocsr()
+    return dijkstra(graph, indices=goal[1] * w + goal[0]).reshape(h, w)
+
+
+def test_lazy_2d_heuristic_matches_plain_dijkstra():
+    rng = np.random.default_rng(0)
+    blocked = rng.random((30, 40)) < 0.25
+    blocked[5, 7] = False
+    heuristic = ObstacleHeuristic(blocked, 0.1, (7, 5))
+    # a few lazy queries first, then the rest of the table
+    for col, row in ((30, 20), (1, 1), (39, 29)):
+        ref = reference_dijkstra(blocked, 0.1, (7, 5))[row, col]
+        assert heuristic.distance(col, row) == pytest.approx(ref) if np.isfinite(ref) else \
+            math.isinf(heuristic.distance(col, row))
+    table = heuristic.complete()
+    ref = reference_dijkstra(blocked, 0.1, (7, 5))
+    ref[blocked] = np.inf
+    assert np.allclose(np.where(np.isfinite(ref), ref, -1), np.where(np.isfinite(table), table, -1))
+
+
+@pytest.mark.parametrize("kappa", [-1.0 / CAR.min_turning_radius, 0.0, 0.6 / CAR.min_turning_radius])
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_primitives_are_exact_bicycle_arcs(kappa, direction):
+    s = 0.37
+    dx, dy, dth = arc_offset(kappa, direction * s)
+    delta = float(CAR.steer_for_curvature(kappa))
+    x, y, th = bicycle_step(0.0, 0.0, 0.0, direction, delta, s, CAR.wheelbase)
+    assert np.allclose([dx, dy, dth], [x, y, th], atol=1e-12)
+
+
+def test_default_primitive_turns_whole_bins_and_leaves_the_cell():
+    table = build_motion_table(CAR.min_turning_radius, 0.05, 72, 1, True)
+    turn = table.length / CAR.min_turning_radius
+    assert turn / (2 * math.pi / 72) == pytest.approx(round(turn / (2 * math.pi / 72)))
+    chord = 2 * CAR.min_turning_radius * math.sin(turn / 2)
+    assert chord >= math.sqrt(2) * 0.05 - 1e-12
+    assert table.count == 6 and set(table.direction) == {1.0, -1.0}
+
+
+def test_bridge_reaches_its_target_exactly():
+    grid = box_grid()
+    planner = TwoWayHybridAStar(grid, CAR)
+    args = planner._kernel_args(planner._initial_state((1.0, 1.0, 0.0), (6.0, 4.0, 2.0)), None, None)
+    coll, cf = args[13], args[14]
+    a, b = (1.2, 1.5, 0.3), (3.0, 2.4, -2.5)
+    ok, cost, n, types, lengths = core.shot(*a, *b, planner.radius, True, args[25], coll, cf, np.empty((4, 2)),
+                                            0.0, 0.0)
+    assert ok
+    path = reeds_shepp_path(a, b, planner.radius)
+    assert np.allclose(path.end, b, atol=1e-9)
+    assert [k for k, _ in path.segments] == ["LSR"[1 - t] for t in types[:n]]
+    # cost by hand: forward metres x1, reverse x reverse_penalty, turning x non_straight_penalty, + cusps
+    p = planner.params
+    by_hand = 0.0
+    dirs = []
+    for kind, length in path.segments:
+        if length == 0:
+            continue
+        mult = (p.non_straight_penalty if kind != "S" else 1.0) * (p.reverse_penalty if length < 0 else 1.0)
+        by_hand += abs(length) * mult
+        dirs.append(math.copysign(1, length))
+    by_hand += planner.radius * sum(1 for u, v in zip(dirs, dirs[1:]) if u != v)
+    assert cost == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_quality_score_by_hand():
+    params = PlannerParams(score_reverse_weight=2.0, score_cusp_weight=3.0, score_curvature_weight=0.5,
+                           score_clearance_weight=4.0, clearance_scale=1.0)
+    metrics = {"length": 10.0, "reverse_length": 2.0, "cusps": 1, "total_turning": math.pi, "min_clearance": 0.25}
+    assert quality_score(metrics, params, 2.0) == pytest.approx(10 + 4 + 3 + 0.5 * 2 * math.pi + 4 * 0.75)
+
+
+def rs_samples(a, b, radius, step=0.05):
+    return reeds_shepp_path(a, b, radius).sample(step)
+
+
+def test_certifier_accepts_an_exact_path_and_rejects_broken_ones():
+    grid = box_grid()
+    r = CAR.min_turning_radius
+    a, b = (1.0, 1.5, 0.0), (5.0, 3.5, math.pi / 2)
+    path = rs_samples(a, b, r)
+    kw = dict(max_curvature=1 / r, spacing=0.05)
+    assert certify(path, grid, CAR, a, b, **kw).ok
+    assert not certify(rs_samples(a, b, 0.7 * r), grid, CAR, a, b, **kw).ok  # too tight a turn
+    assert not certify(path[::3], grid, CAR, a, b, **kw).ok  # poses too far apart
+    flipped = path.copy()
+    flipped[5:, 3] *= -1
+    assert not certify(flipped, grid, CAR, a, b, **kw).ok  # motion disagrees with the direction flags
+    kinked = path.copy()
+    kinked[10:, 2] += 0.2
+    assert not certify(kinked, grid, CAR, a, b, **kw).ok  # heading jump
+    assert not certify(path, grid, CAR, a, (5.0, 3.6, math.pi / 2), **kw).ok  # does not reach the goal
+    blocked = grid.data.copy()
+    blocked[55:60, 70:75] = 100
+    walled = OccupancyGrid(blocked, grid.resolution)
+    cert = certify(path, walled, CAR, a, b, **kw)
+    assert not cert.ok and any("collides" in f for f in cert.failures)
+
+
+@pytest.mark.parametrize("planner", [HybridAStar, TwoWayHybridAStar])
+def test_plans_around_a_wall_and_certifies(planner):
+    grid = box_grid(wall_at=80)
+    start, goal = (1.0, 1.0, 0.0), (6.0, 1.0, math.pi)
+    result = planner(grid, CAR).plan(start, goal)
+    assert result.success and result.path is not None
+    cert = certify(result.path, grid, CAR, start, goal, max_curvature=1 / CAR.min_turning_radius, spacing=0.05)
+    assert cert.ok, cert.failures
+    assert result.metrics["length"] > 5.0  # it cannot go straight through the wall
+    assert result.path[:, 1].max() > 0.05 * 80  # it goes over the top of the wall
+
+
+def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
+    scn = make_scenario("pocket", 2)
+    result = TwoWayHybridAStar(scn.grid, scn.vehicle, max_candidates=5).plan(scn.start, scn.goal)
+    assert result.success
+    certified = [c for c in result.candidates if c.certified]
+    assert len(result.candidates) >= 2
+    assert len({round(c.cost, 9) for c in result.candidates}) == len(result.candidates)
+    assert result.candidates[0].path is result.path
+    assert result.candidates[0].score == min(c.score for c in certified)
+
+
+@pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
+def test_two_way_needs_fewer_expansions_in_a_pocket_and_solves_others(name):
+    scn = make_scenario(name, 1)
+    two = TwoWayHybridAStar(scn.grid, scn.vehicle).plan(scn.start, scn.goal)
+    assert two.success, two.stats
+    if name == "pocket":
+        one = HybridAStar(scn.grid, scn.vehicle).plan(scn.start, scn.goal)
+        assert one.success
+        assert one.stats["expansions"] > 3 * two.stats["expansions"]
+
+
+def test_same_input_same_output():
+    scn = make_scenario("clutter", 3)
+    runs = [TwoWayHybridAStar(scn.grid, scn.vehicle).plan(scn.start, scn.goal) for _ in range(2)]
+    assert np.array_equal(runs[0].path, runs[1].path)
+    assert runs[0].stats["expansions"] == runs[1].stats["expansions"]
+
+
+def test_unreachable_goal_is_no_path_within_limits():
+    data = np.zeros((80, 80), dtype=np.int8)
+    data[[0, -1], :] = data[:, [0, -1]] = 100
+    data[40:70, 40] = data[40:70, 70] = data[40, 40:71] = data[70, 40:71] = 100  # a closed room
+    grid = OccupancyGrid(data, 0.05)
+    result = TwoWayHybridAStar(grid, CAR, max_planning_time=3.0).plan((0.6, 0.6, 0.0), (2.75, 2.75, 0.0))
+    assert result.status == "no_path" and result.path is None
+    assert result.stats["time_s"] < 3.0
+
+
+def test_limits_give_timeout_and_partial_path():
+    scn = make_scenario("pocket", 0)
+    result = HybridAStar(scn.grid, scn.vehicle, max_iterations=50, terminal_partial=True).plan(scn.start, scn.goal)
+    assert result.status == "timeout" and result.stats["limit"] == "max_iterations"
+    assert result.partial is not None and np.allclose(result.partial[0, :3], scn.start)
+
+
+@pytest.mark.parametrize("start, words", [
+    ((-1.0, 1.0, 0.0), ["start", "outside the map"]),
+    ((0.1, 1.0, 0.0), ["start", "in collision"]),
+    ((1.0, float("nan"), 0.0), ["start", "finite"]),
+])
+def test_bad_endpoints(start, words):
+    with pytest.raises(InputError) as err:
+        HybridAStar(box_grid(), CAR).plan(start, (5.0, 3.0, 0.0))
+    for word in words:
+        assert word in str(err.value)
+
+
+@pytest.mark.parametrize("override, name", [
+    ({"reverse_penalty": -1.0}, "reverse_penalty"), ({"angle_quantization_bins": 0}, "angle_quantization_bins"),
+    ({"minimum_turning_radius": 0.1}, "minimum_turning_radius"), ({"change_penalty": -0.5}, "change_penalty"),
+    ({"max_planning_time": 0}, "max_planning_time"), ({"motion_model_for_search": "HOVER"}, "motion_model"),
+])
+def test_bad_parameters_name_the_parameter(override, name):
+    with pytest.raises(InputError, match=name):
+        HybridAStar(box_grid(), CAR, **override)
+
+
+def test_nav2_params_file(tmp_path):
+    path = tmp_path / "nav2_params.yaml"
+    path.write_text("""
+planner_server:
+  ros__parameters:
+    expected_planner_frequency: 20.0
+    planner_plugins: ["GridBased"]
+    GridBased:
+      plugin: "nav2_smac_planner::SmacPlannerHybrid"
+      downsample_costmap: false
+      tolerance: 0.25
+      allow_unknown: true
+      max_iterations: 1000000
+      max_planning_time: 5.0
+      motion_model_for_search: "DUBIN"
+      angle_quantization_bins: 64
+      analytic_expansion_ratio: 3.5
+      minimum_turning_radius: 0.8
+      reverse_penalty: 2.0
+      change_penalty: 0.0
+      non_straight_penalty: 1.2
+      cost_penalty: 2.0
+      smooth_path: true
+""")
+    params = load_params(path)
+    assert params.motion_model_for_search == "DUBIN" and not params.allow_reverse
+    assert params.angle_quantization_bins == 64 and params.minimum_turning_radius == 0.8
+    assert params.tolerance == 0.25 and params.cost_penalty == 2.0
+    path.write_text("GridBased:\n  reverse_penaltyy: 2.0\n")
+    with pytest.raises(InputError, match="reverse_penaltyy"):
+        load_params(path)
+
+
+def test_dubins_search_never_reverses():
+    grid = box_grid()
+    result = TwoWayHybridAStar(grid, CAR, motion_model_for_search="DUBIN").plan((1.0, 1.0, 0.0), (6.0, 4.0, 0.0))
+    assert result.success and np.all(result.path[:, 3] > 0)
