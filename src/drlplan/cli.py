@@ -165,6 +165,16 @@ def cmd_demo(args) -> int:
     return 0 if results["two-way"].success else 1
 
 
+BENCHES = {"planners": "drlplan.bench.planners", "sim": "drlplan.bench.sim", "geometry": "drlplan.bench.geometry",
+           "maps": "drlplan.bench.maps"}
+
+
+def cmd_bench(args) -> int:
+    import importlib
+
+    return importlib.import_module(BENCHES[args.name]).main(args.rest)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every verb."""
     parser = argparse.ArgumentParser(prog="drlplan", description="Path planning for car-like robots.")
@@ -192,6 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", required=True, help="output plan.json")
     plan.add_argument("--plot", default=None, help="output picture (PNG)")
     plan.set_defaults(func=cmd_plan)
+
+    bench = verbs.add_parser("bench", help="run a benchmark (planners, sim, geometry, maps); see NAME --help")
+    bench.add_argument("name", choices=tuple(BENCHES))
+    bench.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
+    bench.set_defaults(func=cmd_bench)
 
     map_cmd = verbs.add_parser("map", help="inspect, convert and draw maps")
     map_verbs = map_cmd.add_subparsers(dest="map_verb", required=True, metavar="ACTION")

@@ -30,6 +30,7 @@ from drlplan.planning.metrics import path_metrics, quality_score
 from drlplan.planning.motion import build_motion_table
 from drlplan.planning.params import PlannerParams
 from drlplan.planning.path import extract_path_nb, sample_spacing
+from drlplan.planning.smoothing import smooth_path
 from drlplan.planning.result import NO_PATH, SUCCESS, TIMEOUT, Candidate, PlanResult
 from drlplan.world.collision import FootprintChecker, exact_collides_cells, exact_collides_polygons
 from drlplan.world.grid import OccupancyGrid
@@ -226,14 +227,25 @@ class HybridAStar:
             n0, n1, cost, nseg, found_at = state["cand"][k]
             path = extract_path_nb(state["nodes"], m.curvature, m.direction, m.length, int(n0), int(n1),
                                    self.radius, state["ctypes"][k], state["clens"][k], int(nseg), self.spacing)
-            tol = self.params.tolerance
-            cert = certify(path, self.grid, self.vehicle, start, goal, max_curvature=1.0 / self.radius,
-                           spacing=self.spacing, position_tolerance=max(tol, 1e-6),
-                           yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
+            cert = self._certify(path, start, goal)
+            if self.params.smooth_path:
+                args = self._kernel_args(state, start, goal)
+                smoothed = smooth_path(path, self.radius, self.params.allow_reverse, state["pr"], args[13],
+                                       args[14], 0.5 * self.radius, self.spacing)
+                if smoothed is not path:
+                    smoothed_cert = self._certify(smoothed, start, goal)
+                    if smoothed_cert.ok or not cert.ok:
+                        path, cert = smoothed, smoothed_cert
             metrics = path_metrics(path, self.checker.clearance(path))
             out.append(Candidate(path, float(cost), quality_score(metrics, self.params, self.radius), metrics,
                                  cert.ok, cert.failures, int(found_at)))
         return out
+
+    def _certify(self, path: np.ndarray, start, goal):
+        tol = self.params.tolerance
+        return certify(path, self.grid, self.vehicle, start, goal, max_curvature=1.0 / self.radius,
+                       spacing=self.spacing, position_tolerance=max(tol, 1e-6),
+                       yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
 
     def _result(self, state, found, status, timed_out, elapsed, start, goal) -> PlanResult:
         certified = [c for c in found if c.certified]

@@ -132,3 +132,21 @@ class OccupancyGrid:
             "extent": list(self.extent),
             "polygons": 0 if self.polygons is None else len(self.polygons),
         }
+
+
+def downsample(grid: OccupancyGrid, factor: int) -> OccupancyGrid:
+    """A grid ``factor`` times coarser that never frees a blocked cell: each coarse cell takes the highest
+    occupancy of its fine cells, and is unknown when any fine cell is unknown and none is occupied."""
+    if factor < 1:
+        raise InputError(f"downsample factor must be >= 1, got {factor}")
+    h, w = grid.height, grid.width
+    hh, ww = -(-h // factor), -(-w // factor)
+    padded = np.full((hh * factor, ww * factor), OCCUPIED, dtype=np.int8)
+    padded[:h, :w] = grid.data
+    blocks = padded.reshape(hh, factor, ww, factor).swapaxes(1, 2).reshape(hh, ww, -1)
+    out = blocks.max(axis=2)
+    unknown = (blocks == UNKNOWN).any(axis=2) & (out < grid.lethal_threshold)
+    out[unknown] = UNKNOWN
+    return OccupancyGrid(out, grid.resolution * factor, grid.origin, source=grid.source,
+                         polygons=grid.polygons, lethal_threshold=grid.lethal_threshold,
+                         unknown_is_obstacle=grid.unknown_is_obstacle)

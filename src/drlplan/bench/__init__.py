@@ -1,0 +1,1 @@
+"""Benchmarks behind `drlplan bench NAME`: each writes machine-readable results and a Markdown table."""
