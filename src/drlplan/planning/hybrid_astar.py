@@ -116,8 +116,7 @@ class HybridAStar:
                 break
             state["gc"][core.G_CANDIDATES] = 0
             status = core.RUNNING
-        elapsed = time.perf_counter() - t0
-        return self._result(state, found, status, timed_out, elapsed, start, goal)
+        return self._result(state, found, status, timed_out, t0, start, goal)
 
     # ------------------------------------------------------------------ validation
     def _check_endpoint(self, name: str, pose) -> tuple[float, float, float]:
@@ -176,7 +175,7 @@ class HybridAStar:
         pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
         pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
         pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
-        pr[core.P_HOFF] = self.centre_offset
+        pr[core.P_HOFF], pr[core.P_SHARE] = self.centre_offset, p.goal_tree_share
         state["pr"] = pr
         state["cand"] = np.zeros((p.max_candidates, core.CANDIDATE_FIELDS))
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
@@ -193,6 +192,11 @@ class HybridAStar:
             state["visited"][t][key] = 0
             if t == 0 or self.two_way:
                 core._heap_push(state["hkeys"], state["hvals"], state["tc"], t, h, 0)
+            if t == 0:
+                # The goal tree starts growing once the start tree has had two analytic shots, so that
+                # easy problems cost what one-way Hybrid A* costs.
+                shots = h / self.cell / max(p.analytic_expansion_ratio, 1e-9) if math.isfinite(h) else 0.0
+                pr[core.P_PROBE] = 2 * max(1.0, math.floor(shots))
         return state
 
     def _ensure_capacity(self, state: dict) -> None:
@@ -208,9 +212,7 @@ class HybridAStar:
             state["hvals"] = np.concatenate([state["hvals"], np.zeros((2, extra), dtype=np.int64)], axis=1)
 
     def _kernel_args(self, state: dict, start, goal) -> tuple:
-        ch = self.checker
-        coll = (ch._dist, ch._obstacles, ch.disc_offsets, ch._geom)
-        cf = (self.grid.resolution, self.grid.origin[0], self.grid.origin[1], ch._margin, ch.disc_radius)
+        coll, cf = self.checker.arrays, self.checker.scalars
         m = self.motion
         return (state["nodes"], state["closed"], state["hkeys"], state["hvals"], state["tc"], state["gc"],
                 state["visited"][0], state["visited"][1], state["buckets"], state["bcount"],
@@ -228,18 +230,21 @@ class HybridAStar:
             path = extract_path_nb(state["nodes"], m.curvature, m.direction, m.length, int(n0), int(n1),
                                    self.radius, state["ctypes"][k], state["clens"][k], int(nseg), self.spacing)
             cert = self._certify(path, start, goal)
-            if self.params.smooth_path:
-                args = self._kernel_args(state, start, goal)
-                smoothed = smooth_path(path, self.radius, self.params.allow_reverse, state["pr"], args[13],
-                                       args[14], 0.5 * self.radius, self.spacing)
-                if smoothed is not path:
-                    smoothed_cert = self._certify(smoothed, start, goal)
-                    if smoothed_cert.ok or not cert.ok:
-                        path, cert = smoothed, smoothed_cert
             metrics = path_metrics(path, self.checker.clearance(path))
             out.append(Candidate(path, float(cost), quality_score(metrics, self.params, self.radius), metrics,
                                  cert.ok, cert.failures, int(found_at)))
         return out
+
+    def _smooth(self, cand: Candidate, state: dict, start, goal) -> None:
+        """Shortcut the chosen candidate in place when the smoothed path certifies and scores better."""
+        smoothed = smooth_path(cand.path, self.radius, self.params.allow_reverse, state["pr"],
+                               self.checker.arrays, self.checker.scalars, 0.5 * self.radius, self.spacing)
+        if smoothed is cand.path or not self._certify(smoothed, start, goal).ok:
+            return
+        metrics = path_metrics(smoothed, self.checker.clearance(smoothed))
+        score = quality_score(metrics, self.params, self.radius)
+        if score < cand.score:
+            cand.path, cand.metrics, cand.score, cand.smoothed = smoothed, metrics, score, True
 
     def _certify(self, path: np.ndarray, start, goal):
         tol = self.params.tolerance
@@ -247,9 +252,11 @@ class HybridAStar:
                        spacing=self.spacing, position_tolerance=max(tol, 1e-6),
                        yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
 
-    def _result(self, state, found, status, timed_out, elapsed, start, goal) -> PlanResult:
+    def _result(self, state, found, status, timed_out, t0, start, goal) -> PlanResult:
         certified = [c for c in found if c.certified]
         best = min(certified, key=lambda c: c.score) if certified else None
+        if best is not None and self.params.smooth_path:
+            self._smooth(best, state, start, goal)
         if best is not None:
             outcome = SUCCESS
         elif timed_out or status == core.ITERATION_LIMIT:
@@ -257,6 +264,7 @@ class HybridAStar:
         else:
             outcome = NO_PATH
         tc, gc = state["tc"], state["gc"]
+        elapsed = time.perf_counter() - t0
         stats = {
             "expansions": int(gc[core.G_EXPANSIONS]),
             "expansions_per_tree": [int(tc[0, core.T_EXPANDED]), int(tc[1, core.T_EXPANDED])],

@@ -68,6 +68,7 @@ class PlannerParams:
     candidate_expansion_factor: float = 1.5  # ... or after this many times the first solution's expansions
     bridge_radius: float | None = None  # m; other-tree nodes this close are bridge partners; None: 4 radii
     bridge_tries: int = 3  # nearest partners tried per expansion
+    goal_tree_share: float = 0.15  # fraction of expansions given to the goal tree (after a short probe)
     # --- candidate quality score: length + w_rev*reverse + w_cusp*cusps + w_curv*mean|k|*R ... ---
     score_reverse_weight: float = 1.0  # per metre driven backwards (on top of its length)
     score_cusp_weight: float | None = None  # per cusp; None: the turning radius
@@ -110,6 +111,9 @@ def validate(p: PlannerParams) -> None:
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise _bad(name, f"must be an integer >= {low}", value)
+    if isinstance(p.goal_tree_share, bool) or not isinstance(p.goal_tree_share, (int, float)) \
+            or not 0.0 <= p.goal_tree_share <= 1.0:
+        raise _bad("goal_tree_share", "must lie in [0, 1]", p.goal_tree_share)
     at_least_one = ("reverse_penalty", "non_straight_penalty", "candidate_expansion_factor")
     non_negative = ("change_penalty", "cost_penalty", "analytic_expansion_ratio", "tolerance", "yaw_tolerance",
                     "score_reverse_weight", "score_curvature_weight", "score_clearance_weight")

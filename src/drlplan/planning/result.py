@@ -20,11 +20,12 @@ class Candidate:
     certified: bool
     failures: list[str] = field(default_factory=list)
     found_at_expansion: int = 0
+    smoothed: bool = False  # the path was shortcut after the search
 
     def summary(self) -> dict:
         """JSON-ready description (without the poses)."""
         return {"score": self.score, "cost": self.cost, "certified": self.certified,
-                "found_at_expansion": self.found_at_expansion, **self.metrics,
+                "found_at_expansion": self.found_at_expansion, "smoothed": self.smoothed, **self.metrics,
                 **({"failures": self.failures} if self.failures else {})}
 
 

@@ -23,7 +23,7 @@ from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_solve_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
-from drlplan.world.collision import pose_collides_nb
+from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY = range(8)
@@ -36,8 +36,8 @@ G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
 GLOBAL_COUNTERS = 5
 # Scalar parameters (``params`` array).
 (P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
- P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF) = range(16)
-N_PARAMS = 16
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE) = range(18)
+N_PARAMS = 18
 # Candidate fields.
 C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND = range(5)
 CANDIDATE_FIELDS = 5
@@ -98,24 +98,7 @@ def cell_key(x, y, th, ox, oy, cell, gw, gh, bins):
 
 @njit(cache=True)
 def _collides(x, y, th, coll, cf, corners):
-    dist, obstacles, disc_off, geom = coll
-    res, ox, oy, margin, disc_r = cf
-    return pose_collides_nb(x, y, th, dist, obstacles, res, ox, oy, margin, disc_off, disc_r, geom, True, corners)
-
-
-@njit(cache=True)
-def _clearance(x, y, th, coll, cf):
-    dist, _, disc_off, _ = coll
-    res, ox, oy, margin, disc_r = cf
-    c, s = math.cos(th), math.sin(th)
-    h, w = dist.shape
-    best = np.inf
-    for k in range(disc_off.shape[0]):
-        col = int(math.floor((x + c * disc_off[k] - ox) / res))
-        row = int(math.floor((y + s * disc_off[k] - oy) / res))
-        d = dist[row, col] if 0 <= row < h and 0 <= col < w else 0.0
-        best = min(best, d - margin - disc_r)
-    return max(best, 0.0)
+    return pose_collides_nb(x, y, th, coll, cf, True, corners)
 
 
 @njit(cache=True)
@@ -284,9 +267,11 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
         elif gc[G_EXPANSIONS] >= max_iter:
             return ITERATION_LIMIT
         # Pick the tree: alternate in the two-way search, skipping an empty one.
+        # Pick the tree: after the probe, the goal tree gets its share of the expansions.
         t = 0
-        if two_way:
-            t = int(gc[G_EXPANSIONS]) % 2
+        if two_way and tc[0, T_EXPANDED] >= pr[P_PROBE]:
+            if tc[1, T_EXPANDED] < pr[P_SHARE] * (gc[G_EXPANSIONS] - pr[P_PROBE] + 1):
+                t = 1
             if tc[t, T_HEAP] == 0:
                 t = 1 - t
         if tc[t, T_HEAP] == 0:
@@ -328,12 +313,14 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                         j = buckets[o, b, s]
                         if j == 0:
                             continue  # the root is the analytic expansion's business
-                        d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y)
+                        # A partner is close when the gap plus the heading mismatch (a misaligned bridge
+                        # needs turns or cusps) is within the bridge radius; partners are ranked by that
+                        # plus their cost to their root, a cheap estimate of the joined path's cost.
+                        d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) \
+                            + radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th))
                         if d > pr[P_BRIDGE_R]:
                             continue
-                        # Rank partners by a cheap estimate of the joined path's cost: the gap, the heading
-                        # mismatch (a misaligned bridge needs turns or cusps) and the partner's cost to its root.
-                        d += radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th)) + nodes[o, j, NG]
+                        d += nodes[o, j, NG]
                         if g + d >= best_cost:
                             continue
                         # keep the nearest few (insertion into a tiny sorted list)
@@ -371,7 +358,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                 continue
             step_cost = _motion_cost(prim_len, prim_curv[p], prim_dir[p], prev_kappa, prev_dir, has_prev, pr)
             if pr[P_COSTPEN] > 0.0:
-                clear = _clearance(nx, ny, nth, coll, cf)
+                clear = pose_clearance_nb(nx, ny, nth, coll, cf)
                 step_cost *= 1.0 + pr[P_COSTPEN] * max(0.0, 1.0 - clear / pr[P_CLEARSCALE])
             ng = g + step_cost
             if nkey in visited:

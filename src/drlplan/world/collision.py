@@ -40,23 +40,24 @@ class FootprintChecker:
         half_w = vehicle.width / 2 + self.inflation
         front, rear = vehicle.front + self.inflation, vehicle.rear_overhang + self.inflation
         span = front + rear
-        n = discs if discs is not None else max(1, math.ceil(span / (1.0 * half_w)))
+        n = discs if discs is not None else max(1, math.ceil(span / half_w))
         seg = span / n
         self.disc_offsets = np.array([-rear + seg * (k + 0.5) for k in range(n)])
         self.disc_radius = math.hypot(seg / 2, half_w)
         field = grid.distance_field
-        self._dist = field.distance
-        self._margin = field.margin
-        self._obstacles = np.ascontiguousarray(grid.obstacles)
-        self._geom = np.array([front, rear, half_w])
+        # Maps made of polygons are decided exactly against the polygons, not their (conservative) raster.
+        polygons = grid.polygons if grid.polygons else []
+        verts, offsets = pack_polygons(polygons)
+        #: Arrays and scalars the compiled kernels take (see pose_collides_nb), in order.
+        self.arrays = (field.distance, np.ascontiguousarray(grid.obstacles), self.disc_offsets,
+                       np.array([front, rear, half_w]), verts, offsets, _bounds(verts, offsets),
+                       np.array(grid.extent))
+        self.scalars = (grid.resolution, grid.origin[0], grid.origin[1], field.margin, self.disc_radius,
+                        len(polygons) > 0)
 
     def collides(self, poses) -> np.ndarray:
         """Boolean per pose: True if the footprint (possibly) hits an obstacle or leaves the map."""
-        p = _as_poses(poses)
-        g = self.grid
-        return _fast_collides(p, self._dist, self._obstacles, g.resolution, g.origin[0], g.origin[1],
-                              self._margin, self.disc_offsets, self.disc_radius, self._geom,
-                              self.exact_fallback)
+        return _fast_collides(_as_poses(poses), self.arrays, self.scalars, self.exact_fallback)
 
     def is_free(self, poses) -> bool:
         """True if no pose collides."""
@@ -65,9 +66,9 @@ class FootprintChecker:
     def clearance(self, poses) -> np.ndarray:
         """A lower bound (metres) on each footprint's distance to the nearest obstacle, from the discs."""
         p = _as_poses(poses)
-        g = self.grid
-        return _disc_clearance(p, self._dist, g.resolution, g.origin[0], g.origin[1], self._margin,
-                               self.disc_offsets, self.disc_radius)
+        out = np.empty(p.shape[0])
+        for_each_clearance(p, self.arrays, self.scalars, out)
+        return out
 
 
 def exact_collides_cells(grid: OccupancyGrid, vehicle, poses, inflation: float = 0.0) -> np.ndarray:
@@ -166,39 +167,78 @@ def _lookup_one(dist, res, ox, oy, x, y):
     return 0.0
 
 
+def _bounds(verts: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    out = np.zeros((max(len(offsets) - 1, 0), 4))
+    for k in range(len(offsets) - 1):
+        poly = verts[offsets[k]:offsets[k + 1]]
+        out[k] = (poly[:, 0].min(), poly[:, 1].min(), poly[:, 0].max(), poly[:, 1].max())
+    return out
+
+
 @njit(cache=True)
-def pose_collides_nb(x, y, th, dist, obstacles, res, ox, oy, margin, offsets, radius, geom, exact_fallback,
-                     corners):
-    """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
-    c, s = math.cos(th), math.sin(th)
-    for k in range(offsets.shape[0]):
-        d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin
-        if d <= radius:
-            if exact_fallback:
-                return _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
+def _rect_hits_polygons(corners, verts, offsets, bounds, extent):
+    xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
+    ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+    if xmin <= extent[0] or xmax >= extent[1] or ymin <= extent[2] or ymax >= extent[3]:
+        return True
+    for k in range(offsets.shape[0] - 1):
+        if bounds[k, 0] > xmax or bounds[k, 2] < xmin or bounds[k, 1] > ymax or bounds[k, 3] < ymin:
+            continue
+        if polygons_intersect(corners, verts[offsets[k]:offsets[k + 1]]):
             return True
     return False
 
 
 @njit(cache=True)
-def _fast_collides(poses, dist, obstacles, res, ox, oy, margin, offsets, radius, geom, exact_fallback):
+def exact_hit_nb(x, y, th, arrays, scalars, corners):
+    """Exact footprint test of one pose (cells, or polygons for polygon maps); the border is an obstacle."""
+    _, obstacles, _, geom, verts, offsets, bounds, extent = arrays
+    res, ox, oy, _, _, use_polygons = scalars
+    if use_polygons:
+        rectangle_corners(x, y, th, geom[0], geom[1], geom[2], corners)
+        return _rect_hits_polygons(corners, verts, offsets, bounds, extent)
+    return _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
+
+
+@njit(cache=True)
+def pose_collides_nb(x, y, th, arrays, scalars, exact_fallback, corners):
+    """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
+    dist, _, disc_off, _, _, _, _, _ = arrays
+    res, ox, oy, margin, radius, _ = scalars
+    c, s = math.cos(th), math.sin(th)
+    for k in range(disc_off.shape[0]):
+        d = _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin
+        if d <= radius:
+            if exact_fallback:
+                return exact_hit_nb(x, y, th, arrays, scalars, corners)
+            return True
+    return False
+
+
+@njit(cache=True)
+def pose_clearance_nb(x, y, th, arrays, scalars):
+    """Lower bound on the footprint's clearance from its discs (metres, >= 0)."""
+    dist, _, disc_off, _, _, _, _, _ = arrays
+    res, ox, oy, margin, radius, _ = scalars
+    c, s = math.cos(th), math.sin(th)
+    best = np.inf
+    for k in range(disc_off.shape[0]):
+        d = _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin - radius
+        best = min(best, d)
+    return max(best, 0.0)
+
+
+@njit(cache=True)
+def _fast_collides(poses, arrays, scalars, exact_fallback):
     out = np.empty(poses.shape[0], dtype=np.bool_)
     corners = np.empty((4, 2))
     for i in range(poses.shape[0]):
-        out[i] = pose_collides_nb(poses[i, 0], poses[i, 1], poses[i, 2], dist, obstacles, res, ox, oy, margin,
-                                  offsets, radius, geom, exact_fallback, corners)
+        out[i] = pose_collides_nb(poses[i, 0], poses[i, 1], poses[i, 2], arrays, scalars, exact_fallback, corners)
     return out
 
 
 @njit(cache=True)
-def _disc_clearance(poses, dist, res, ox, oy, margin, offsets, radius):
-    out = np.empty(poses.shape[0])
+def for_each_clearance(poses, arrays, scalars, out):
+    """Fill ``out`` with :func:`pose_clearance_nb` of every pose."""
     for i in range(poses.shape[0]):
-        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        c, s = math.cos(th), math.sin(th)
-        best = np.inf
-        for k in range(offsets.shape[0]):
-            d = _lookup_one(dist, res, ox, oy, x + c * offsets[k], y + s * offsets[k]) - margin - radius
-            best = min(best, d)
-        out[i] = max(best, 0.0)
-    return out
+        out[i] = pose_clearance_nb(poses[i, 0], poses[i, 1], poses[i, 2], arrays, scalars)
