@@ -21,9 +21,14 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+DATA ?= ../shared/data
+
 bench: $(STAMP)
-	$(PY) benchmarks/bench_geometry.py --out benchmarks/results
-	$(PY) benchmarks/bench_maps.py --out benchmarks/results
+	$(VENV)/bin/drlplan bench geometry --out benchmarks/results
+	$(VENV)/bin/drlplan bench maps --data $(DATA) --out benchmarks/results
+	$(VENV)/bin/drlplan bench planners --suite pocket --out benchmarks/results
+	$(VENV)/bin/drlplan bench planners --suite pythonrobotics --out benchmarks/results
+	$(VENV)/bin/drlplan bench planners --suite tpcap --data $(DATA) --out benchmarks/results
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

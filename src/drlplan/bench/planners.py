@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import statistics
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
+from drlplan.bench.common import versions
 from drlplan.bench.ompl_planners import OMPL_PLANNERS, ompl_available, plan_with_ompl
 from drlplan.errors import InputError
 from drlplan.io.plan_file import write_json_atomic
@@ -247,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\n" + md)
         args.out.mkdir(parents=True, exist_ok=True)
         write_json_atomic({"suite": suite, "rows": rows, "summary": summary, "repeats": args.repeats,
-                           "machine": _machine()}, args.out / f"planners_{suite}.json")
+                           "threads": 1, "versions": versions("numpy", "numba", "ompl", "drlplan")}, args.out / f"planners_{suite}.json")
         (args.out / f"planners_{suite}.md").write_text(md)
     return 0
 
@@ -259,12 +258,3 @@ def _pin_threads() -> None:
     numba.set_num_threads(1)
 
 
-def _machine() -> dict:
-    versions = {}
-    for name in ("numpy", "numba", "ompl", "drlplan"):
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-            "threads": 1, **versions}

@@ -1,6 +1,6 @@
 """Map loading and distance-field speed on the largest real maps.
 
-    python benchmarks/bench_maps.py [--data DIR] [--out DIR]
+    drlplan bench maps [--data DIR] [--out DIR]
 
 The baseline measured in the same run is the bare image decode (Pillow -> numpy), the least any loader
 must do; the target is loading warehouse.yaml (1.7 M cells) and building its distance field in < 0.5 s.
@@ -9,31 +9,30 @@ must do; the target is loading warehouse.yaml (1.7 M cells) and building its dis
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import DEFAULT_DATA, best_time, versions, write_results  # noqa: E402
+from drlplan.errors import InputError
+from drlplan.bench.common import best_time, versions, write_results
 
-from drlplan.world.distance_field import DistanceField  # noqa: E402
-from drlplan.world.ros_map import load_ros_map  # noqa: E402
+from drlplan.world.distance_field import DistanceField
+from drlplan.world.ros_map import load_ros_map
 
 MAPS = ("warehouse.yaml", "100by100_10.yaml", "depot.yaml", "tb3_sandbox.yaml")
 TARGET_S = 0.5
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the data folder (maps/ros inside)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    parser.add_argument("--data", type=Path, required=True, help="the data folder (maps/ros inside)")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     ros = args.data / "maps" / "ros"
     if not ros.is_dir():
-        sys.exit(f"bench_maps: error: {ros} does not exist; pass --data DIR")
+        raise InputError(f"{ros}: folder does not exist; pass --data DIR with maps/ros inside")
 
     rows = []
     for name in MAPS:
@@ -62,6 +61,7 @@ def main() -> None:
         print(f"\nwarehouse load + distance field: {warehouse['total_s']:.3f} s ({verdict} the {TARGET_S} s target)")
     write_results(args.out, "maps", {"rows": rows, "repeats": args.repeats, "target_s": TARGET_S,
                                      "versions": versions("numpy", "scipy", "pillow", "drlplan")}, table)
+    return 0
 
 
 def _image_name(yaml_path: Path) -> str:
@@ -70,5 +70,3 @@ def _image_name(yaml_path: Path) -> str:
     return yaml.safe_load(yaml_path.read_text())["image"]
 
 
-if __name__ == "__main__":
-    main()
