@@ -14,7 +14,7 @@ from drlplan import __version__
 from drlplan.errors import InputError
 
 MAP_HELP = "a .yaml (ROS/Nav2), .map (MovingAI), TPCAP .csv, .png/.pgm image, or builtin:NAME[:SEED]"
-DEFAULT_SCENARIO = "pocket"
+DEFAULT_SCENARIO, DEFAULT_SEED = "pocket", 1
 
 
 def _positive_float(text: str) -> float:
@@ -90,13 +90,17 @@ def cmd_scenario(args) -> int:
     return 0
 
 
-def plan_problem(problem, planner: str, params, out_json: Path | None, plot: Path | None):
-    """Plan one problem and write its JSON and picture; returns the result."""
+def plan_problem(problem, planner: str, params, out_json: Path | None, plot: Path | None, warm: bool = False):
+    """Plan one problem and write its JSON and picture; returns the result. ``warm`` plans twice and keeps
+    the second run, whose time is free of one-off start-up costs (the plan itself is deterministic)."""
     from drlplan.io.plan_file import plan_document, write_json_atomic
     from drlplan.planning import make_planner
     from drlplan.viz import save_plan_picture
 
-    result = make_planner(planner, problem.grid, problem.vehicle, params).plan(problem.start, problem.goal)
+    search = make_planner(planner, problem.grid, problem.vehicle, params)
+    result = search.plan(problem.start, problem.goal)
+    if warm:
+        result = search.plan(problem.start, problem.goal)
     if out_json is not None:
         write_json_atomic(plan_document(result, problem.vehicle, problem.start, problem.goal, params), out_json)
     if plot is not None:
@@ -149,7 +153,8 @@ def cmd_demo(args) -> int:
     params = _planner_params(args)
     results = {}
     for planner, stem in (("two-way", "plan"), ("hybrid-astar", "plan_hybrid_astar")):
-        results[planner] = plan_problem(problem, planner, params, out / f"{stem}.json", out / f"{stem}.png")
+        results[planner] = plan_problem(problem, planner, params, out / f"{stem}.json", out / f"{stem}.png",
+                                        warm=True)
         print("  " + _summary_line(results[planner]))
     one, two = results["hybrid-astar"].stats, results["two-way"].stats
     comparison = {"scenario": args.scenario, "seed": args.seed,
@@ -183,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = verbs.add_parser("demo", help="run the main job on the built-in default scenario")
     demo.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=DEFAULT_SEED)
     demo.add_argument("--vehicle", default=None, help="vehicle preset")
     demo.add_argument("--out", default="out/demo", help="output folder")
     demo.add_argument("--params", default=None, help="planner parameters YAML")
