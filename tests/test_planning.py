@@ -89,11 +89,10 @@ def test_default_primitive_turns_whole_bins_and_leaves_the_cell():
 def test_bridge_reaches_its_target_exactly():
     grid = box_grid()
     planner = TwoWayHybridAStar(grid, CAR)
-    args = planner._kernel_args(planner._initial_state((1.0, 1.0, 0.0), (6.0, 4.0, 2.0)), None, None)
-    coll, cf = args[13], args[14]
+    pr = planner._initial_state((1.0, 1.0, 0.0), (6.0, 4.0, 2.0))["pr"]
     a, b = (1.2, 1.5, 0.3), (3.0, 2.4, -2.5)
-    ok, cost, n, types, lengths = core.shot(*a, *b, planner.radius, True, args[25], coll, cf, np.empty((4, 2)),
-                                            0.0, 0.0)
+    ok, cost, n, types, lengths = core.shot(*a, *b, planner.radius, True, pr, planner.checker.arrays,
+                                            planner.checker.scalars, np.empty((4, 2)), 0.0, 0.0)
     assert ok
     path = reeds_shepp_path(a, b, planner.radius)
     assert np.allclose(path.end, b, atol=1e-9)

@@ -42,6 +42,17 @@ HEURISTIC_CACHE = 4  # obstacle heuristics kept per planner (one per goal), for 
 _WARM = False
 
 
+def _coarsen_all(mask: np.ndarray, factor: int) -> np.ndarray:
+    """A ``factor`` times coarser mask, True where every fine cell is True (cells past the edge count True)."""
+    if factor == 1:
+        return np.ascontiguousarray(mask)
+    h, w = mask.shape
+    hh, ww = -(-h // factor), -(-w // factor)
+    padded = np.ones((hh * factor, ww * factor), dtype=np.bool_)
+    padded[:h, :w] = mask
+    return np.ascontiguousarray(padded.reshape(hh, factor, ww, factor).all(axis=(1, 3)))
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel the planners use, once per process, by planning
     a tiny problem with each; planning times reported afterwards are free of compilation."""
@@ -87,7 +98,12 @@ class HybridAStar:
         # cells closer than that (less a cell, to stay conservative) are blocked for it.
         self.centre_offset = 0.5 * (vehicle.front - vehicle.rear_overhang)
         inscribed = 0.5 * min(vehicle.width, vehicle.length) - grid.resolution
-        self._blocked = grid.distance_field.distance < max(inscribed, 0.0) if inscribed > 0 else grid.obstacles
+        blocked = grid.distance_field.distance < max(inscribed, 0.0) if inscribed > 0 else grid.obstacles
+        # As Nav2 does by default, the wavefront runs on a grid twice as coarse; a coarse cell is blocked
+        # only when all its cells are, so the heuristic never rules out a pose the search may reach.
+        factor = 2 if params.downsample_obstacle_heuristic else 1
+        self.res2d = grid.resolution * factor
+        self._blocked = _coarsen_all(blocked, factor)
         self._heuristics: dict[tuple[int, int], ObstacleHeuristic] = {}
         warm_up()
 
@@ -136,11 +152,14 @@ class HybridAStar:
         return (x, y, math.remainder(th, 2 * math.pi))
 
     # ------------------------------------------------------------------ state
+    def _centre(self, pose) -> tuple[float, float]:
+        return (pose[0] + self.centre_offset * math.cos(pose[2]), pose[1] + self.centre_offset * math.sin(pose[2]))
+
     def _heuristic_for(self, cell: tuple[int, int]) -> ObstacleHeuristic:
         if cell not in self._heuristics:
             if len(self._heuristics) >= HEURISTIC_CACHE:
                 self._heuristics.pop(next(iter(self._heuristics)))
-            self._heuristics[cell] = ObstacleHeuristic(self._blocked, self.grid.resolution, cell)
+            self._heuristics[cell] = ObstacleHeuristic(self._blocked, self.res2d, cell)
         return self._heuristics[cell]
 
     def _initial_state(self, start, goal) -> dict:
@@ -154,11 +173,9 @@ class HybridAStar:
             "gc": np.zeros(core.GLOBAL_COUNTERS, dtype=np.int64),
             "visited": (Dict.empty(nbtypes.int64, nbtypes.int64), Dict.empty(nbtypes.int64, nbtypes.int64)),
         }
-        goal_cell, start_cell = (tuple(int(v) for v in g.world_to_cell(
-            p_[0] + self.centre_offset * math.cos(p_[2]), p_[1] + self.centre_offset * math.sin(p_[2])))
-            for p_ in (goal, start))
-        state["f0"] = self._heuristic_for(goal_cell)
-        state["f1"] = self._heuristic_for(start_cell) if self.two_way else state["f0"]
+        gx, gy = self._centre(goal)
+        state["field"] = self._heuristic_for((int(math.floor((gx - g.origin[0]) / self.res2d)),
+                                              int(math.floor((gy - g.origin[1]) / self.res2d))))
         bridge = p.bridge_radius or 4.0 * self.radius
         xmin, xmax, ymin, ymax = g.extent
         bw, bh = max(1, math.ceil((xmax - xmin) / bridge)), max(1, math.ceil((ymax - ymin) / bridge))
@@ -181,12 +198,15 @@ class HybridAStar:
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
         state["clens"] = np.zeros((p.max_candidates, 5))
         state["start"], state["goal"] = np.array(start), np.array(goal)
-        args = self._kernel_args(state, start, goal)
         for t, pose in ((0, start), (1, goal)):
             key = core.cell_key(pose[0], pose[1], pose[2], *state["grid"][:6])
-            h = core.heuristic(t, pose[0], pose[1], pose[2], args[10], args[11], g.resolution, state["start"],
+            h = core.heuristic(t, pose[0], pose[1], pose[2], state["field"].state, self.res2d, state["start"],
                                state["goal"], self.radius, p.allow_reverse, g.origin[0], g.origin[1],
-                               self.centre_offset)
+                               self.centre_offset, pr[core.P_D0START])
+            if t == 0:
+                sx, sy = self._centre(start)
+                pr[core.P_D0START] = state["field"].distance(int(math.floor((sx - g.origin[0]) / self.res2d)),
+                                                             int(math.floor((sy - g.origin[1]) / self.res2d)))
             nodes[t, 0] = (pose[0], pose[1], pose[2], 0.0, h, -1, -1, key)
             state["tc"][t, core.T_NODES] = 1
             state["visited"][t][key] = 0
@@ -216,7 +236,7 @@ class HybridAStar:
         m = self.motion
         return (state["nodes"], state["closed"], state["hkeys"], state["hvals"], state["tc"], state["gc"],
                 state["visited"][0], state["visited"][1], state["buckets"], state["bcount"],
-                state["f0"].state, state["f1"].state, self.grid.resolution, coll, cf, m.curvature, m.direction,
+                state["field"].state, self.res2d, coll, cf, m.curvature, m.direction,
                 m.offsets, m.length, state["grid"], state["start"], state["goal"], self.radius,
                 self.params.allow_reverse, self.two_way, state["pr"], state["cand"], state["ctypes"],
                 state["clens"], CHUNK)

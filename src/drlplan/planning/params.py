@@ -22,7 +22,7 @@ MOTION_MODELS = ("REEDS_SHEPP", "DUBIN")
 NAV2_IGNORED = frozenset({
     "plugin", "downsample_costmap", "downsampling_factor", "allow_unknown", "cost_travel_multiplier",
     "lookup_table_size", "cache_obstacle_heuristic", "debug_visualizations", "smoother",
-    "use_quadratic_cost_penalty", "downsample_obstacle_heuristic", "allow_primitive_interpolation",
+    "use_quadratic_cost_penalty", "allow_primitive_interpolation",
     "coarse_search_resolution", "goal_heading_mode", "terminal_checking_interval", "max_on_approach_iterations",
     "retrospective_penalty", "analytic_expansion_max_cost", "analytic_expansion_max_cost_override",
     "use_final_approach_orientation", "angle_quantization_bins_for_heuristic",
@@ -62,6 +62,7 @@ class PlannerParams:
     tolerance: float = 0.0  # m; a node this close (and within yaw_tolerance) counts as the goal
     yaw_tolerance: float = math.radians(1.0)  # rad; used with tolerance
     terminal_partial: bool = False  # on a limit, return the node closest to the goal (status stays)
+    downsample_obstacle_heuristic: bool = True  # run the 2D wavefront on a grid twice as coarse (Nav2)
     smooth_path: bool = True  # shortcut the path with exact curves (re-certified; the raw path otherwise)
     # --- two-way search ---
     max_candidates: int = 5  # stop after this many distinct joined paths
@@ -135,7 +136,7 @@ def validate(p: PlannerParams) -> None:
             raise _bad(name, "must be positive", value)
         if math.isinf(value) and name not in ("analytic_expansion_max_length",):
             raise _bad(name, "must be finite", value)
-    for name in ("terminal_partial", "smooth_path"):
+    for name in ("terminal_partial", "smooth_path", "downsample_obstacle_heuristic"):
         if not isinstance(getattr(p, name), bool):
             raise _bad(name, "must be true or false", getattr(p, name))
 

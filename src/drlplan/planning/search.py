@@ -36,8 +36,8 @@ G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
 GLOBAL_COUNTERS = 5
 # Scalar parameters (``params`` array).
 (P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
- P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE) = range(18)
-N_PARAMS = 18
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE, P_D0START) = range(19)
+N_PARAMS = 19
 # Candidate fields.
 C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND = range(5)
 CANDIDATE_FIELDS = 5
@@ -109,17 +109,22 @@ def curve_length(ax, ay, ath, bx, by, bth, radius, reverse):
 
 
 @njit(cache=True)
-def heuristic(t, x, y, th, f0, f1, res2d, start, goal, radius, reverse, cell_ox, cell_oy, centre_offset):
-    """max(2D distance of the footprint's centre, curve length of the rear axle) to tree t's target."""
+def heuristic(t, x, y, th, field, res2d, start, goal, radius, reverse, cell_ox, cell_oy, centre_offset,
+              start_distance):
+    """max(2D part, curve length of the rear axle) to tree t's target (the goal for tree 0, the start for 1).
+
+    ``field`` is the 2D wavefront from the goal, taken at the footprint's centre. Tree 1 needs the distance
+    from the start instead; by the triangle inequality ``D(start, n) >= D(start, goal) - D(n, goal)``, so one
+    wavefront serves both trees (``start_distance`` is ``D(start, goal)``).
+    """
     col = int(math.floor((x + centre_offset * math.cos(th) - cell_ox) / res2d))
     row = int(math.floor((y + centre_offset * math.sin(th) - cell_oy) / res2d))
+    d = obstacle_distance_nb(field[0], field[1], field[2], field[3], field[4], field[5], res2d, col, row)
     if t == 0:
-        h2 = obstacle_distance_nb(f0[0], f0[1], f0[2], f0[3], f0[4], f0[5], res2d, col, row)
-        hc = curve_length(x, y, th, goal[0], goal[1], goal[2], radius, reverse)
-    else:
-        h2 = obstacle_distance_nb(f1[0], f1[1], f1[2], f1[3], f1[4], f1[5], res2d, col, row)
-        hc = curve_length(start[0], start[1], start[2], x, y, th, radius, reverse)
-    return max(h2, hc)
+        return max(d, curve_length(x, y, th, goal[0], goal[1], goal[2], radius, reverse))
+    if not math.isfinite(d):
+        return d
+    return max(start_distance - d, curve_length(start[0], start[1], start[2], x, y, th, radius, reverse))
 
 
 @njit(cache=True)
@@ -249,7 +254,7 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
 
 
 @njit(cache=True)
-def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets, bcount, f0, f1, res2d, coll, cf,
+def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets, bcount, field, res2d, coll, cf,
                prim_curv, prim_dir, prim_offs, prim_len, grid, start, goal, radius, reverse, two_way, pr,
                cand, ctypes, clens, chunk):
     """Expand up to ``chunk`` nodes; see the module docstring. Returns RUNNING, DONE, EXHAUSTED or
@@ -373,7 +378,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                     break
             if hit:
                 continue
-            h = heuristic(t, nx, ny, nth, f0, f1, res2d, start, goal, radius, reverse, ox, oy, pr[P_HOFF])
+            h = heuristic(t, nx, ny, nth, field, res2d, start, goal, radius, reverse, ox, oy, pr[P_HOFF], pr[P_D0START])
             if not math.isfinite(h):
                 continue
             k = int(tc[t, T_NODES])
