@@ -79,3 +79,46 @@ def test_bad_input_exit_2(args, words):
 def test_bad_resolution_is_rejected():
     res = run("map", "info", "x.map", "--resolution", "-1")
     assert res.returncode == 2 and "positive" in res.stderr
+
+
+def test_plan_success_writes_the_documented_json(tmp_path):
+    out, png = tmp_path / "plan.json", tmp_path / "plan.png"
+    res = run("plan", "--map", "builtin:pocket:1", "--out", out, "--plot", png)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "success" and doc["planner"] == "two-way"
+    assert set(doc["vehicle"]) >= {"wheelbase", "length", "width", "rear_overhang", "max_steer",
+                                   "min_turning_radius"}
+    path = np.array(doc["path"])
+    assert path.shape[1] == 4 and set(np.unique(path[:, 3])) <= {-1.0, 1.0}
+    assert np.allclose(path[0, :3], doc["start"]) and np.allclose(path[-1, :3], doc["goal"], atol=1e-6)
+    assert {"length", "cusps", "max_curvature", "min_clearance"} <= set(doc["metrics"])
+    assert {"expansions", "time_s"} <= set(doc["stats"])
+    assert doc["candidates"] and all("score" in c and "length" in c for c in doc["candidates"])
+    assert png.stat().st_size > 1000
+
+
+def _closed_room_map(tmp_path):
+    data = np.full((60, 60), 254, dtype=np.uint8)
+    data[[0, -1], :] = data[:, [0, -1]] = 0
+    data[30:55, 30] = data[30:55, 55] = data[30, 30:56] = data[55, 30:56] = 0
+    Image.fromarray(data).save(tmp_path / "room.pgm")
+    (tmp_path / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
+                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return tmp_path / "room.yaml"
+
+
+def test_plan_no_path_exit_1_and_bad_start_exit_2(tmp_path):
+    room = _closed_room_map(tmp_path)
+    out = tmp_path / "p.json"
+    # goal inside the closed room (image rows 30..55 are y = 0.2..1.5 m), start outside it
+    res = run("plan", "--map", room, "--start", "0.5", "2.5", "0", "--goal", "2.15", "0.85", "0", "--out", out)
+    assert res.returncode == 1, res.stderr
+    assert json.loads(out.read_text())["status"] == "no_path"
+    res = run("plan", "--map", room, "--start", "-3", "2.5", "0", "--goal", "2.15", "0.85", "0", "--out", out)
+    assert res.returncode == 2 and "start" in res.stderr and "outside the map" in res.stderr
+    res = run("plan", "--map", room, "--goal", "2.15", "0.85", "0", "--out", out)
+    assert res.returncode == 2 and "--start" in res.stderr
+    res = run("plan", "--map", room, "--start", "0.5", "2.5", "0", "--goal", "2.15", "0.85", "0", "--out", out,
+              "--params", tmp_path / "missing.yaml")
+    assert res.returncode == 2 and "missing.yaml" in res.stderr
