@@ -46,15 +46,28 @@ def draw_car(ax, vehicle, pose, color: str, label: str | None = None, alpha: flo
                 arrowprops={"arrowstyle": "->", "color": color, "lw": 1.5})
 
 
+def _map_figure(grid: OccupancyGrid, dpi: int):
+    """A figure 7 inches wide, as tall as the map's aspect asks (within limits), with the map drawn."""
+    xmin, xmax, ymin, ymax = grid.extent
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    fig, ax = plt.subplots(figsize=(7, max(2.5, min(7 * aspect, 12))), dpi=dpi)
+    draw_map(ax, grid)
+    return fig, ax
+
+
+def _save(fig, out: str | Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
 def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, start=None, goal=None,
                      title: str | None = None) -> Path:
     """Write a PNG of the map, with the car drawn at ``start`` and ``goal`` when given."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    xmin, xmax, ymin, ymax = grid.extent
-    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
-    fig, ax = plt.subplots(figsize=(7, max(2.5, min(7 * aspect, 12))), dpi=120)
-    draw_map(ax, grid)
+    fig, ax = _map_figure(grid, dpi=120)
     if vehicle is not None and start is not None:
         draw_car(ax, vehicle, start, "#1f77b4", "start")
     if vehicle is not None and goal is not None:
@@ -62,10 +75,7 @@ def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, star
     if start is not None or goal is not None:
         ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title or Path(grid.source).name, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def draw_path(ax, path: np.ndarray, color: str = "#d62728", label: str | None = None, lw: float = 1.8,
@@ -85,12 +95,7 @@ def save_plan_picture(grid: OccupancyGrid, vehicle, result, start, goal, out: st
                       title: str | None = None, footprint_every: float = 1.0) -> Path:
     """Write a PNG of a planning result: map, both search trees, every candidate, the chosen path and the
     footprint along it (one every ``footprint_every`` metres)."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    xmin, xmax, ymin, ymax = grid.extent
-    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
-    fig, ax = plt.subplots(figsize=(7, max(3.0, min(7 * aspect, 12))), dpi=130)
-    draw_map(ax, grid)
+    fig, ax = _map_figure(grid, dpi=130)
     for tree, color, label in ((result.trees[0], "#9ecae1", "start tree"), (result.trees[1], "#fdae6b", "goal tree")):
         if len(tree) > 1:
             ax.plot(tree[:, 0], tree[:, 1], ".", ms=1.2, color=color, label=label)
@@ -109,7 +114,4 @@ def save_plan_picture(grid: OccupancyGrid, vehicle, result, start, goal, out: st
     draw_car(ax, vehicle, goal, "#2ca02c", "goal")
     ax.legend(loc="upper right", fontsize=7, markerscale=6)
     ax.set_title(title or f"{result.planner}: {result.status}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)

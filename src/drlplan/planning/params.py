@@ -12,9 +12,8 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-import yaml
-
 from drlplan.errors import InputError
+from drlplan.io.files import read_yaml
 
 MOTION_MODELS = ("REEDS_SHEPP", "DUBIN")
 
@@ -173,14 +172,7 @@ def _nav2_block(doc: dict) -> dict | None:
 def load_params(path: str | Path) -> PlannerParams:
     """Read planner parameters from YAML (flat, or a Nav2 params file with a ``GridBased`` block)."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: parameter file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read parameter file ({exc})") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    doc = read_yaml(path, "parameter file")
     if doc is None:
         doc = {}
     if not isinstance(doc, dict):

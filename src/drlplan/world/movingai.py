@@ -16,19 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from drlplan.errors import InputError
+from drlplan.io.files import read_text
 from drlplan.world.grid import OCCUPIED, OccupancyGrid
 
 PASSABLE = set(".GS")
 BLOCKED = set("@OTW")
-
-
-def _read_text(path: Path, what: str) -> str:
-    try:
-        return path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{path}: {what} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read {what} ({exc})") from None
 
 
 def load_movingai_map(path: str | Path, resolution: float = 1.0) -> OccupancyGrid:
@@ -36,7 +28,7 @@ def load_movingai_map(path: str | Path, resolution: float = 1.0) -> OccupancyGri
     path = Path(path)
     if not (math.isfinite(resolution) and resolution > 0):
         raise InputError(f"{path}: resolution must be positive, got {resolution}")
-    lines = _read_text(path, "map file").splitlines()
+    lines = read_text(path, "map file").splitlines()
     if len(lines) < 4:
         raise InputError(f"{path}: header must have 4 lines (type, height, width, map), found {len(lines)}")
     header = [line.split() for line in lines[:4]]
@@ -96,7 +88,7 @@ def _cell_xy(grid: OccupancyGrid, cell: tuple[int, int]) -> tuple[float, float]:
 def load_movingai_scen(path: str | Path) -> list[MovingAITask]:
     """Read the tasks of a MovingAI ``.scen`` file."""
     path = Path(path)
-    lines = _read_text(path, "scenario file").splitlines()
+    lines = read_text(path, "scenario file").splitlines()
     if not lines or lines[0].split() != ["version", "1"]:
         raise InputError(f"{path}: first line must be 'version 1'")
     tasks = []

@@ -21,10 +21,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 from PIL import Image, UnidentifiedImageError
 
 from drlplan.errors import InputError
+from drlplan.io.files import read_yaml
 from drlplan.world.grid import OccupancyGrid
 
 MODES = ("trinary", "scale", "raw")
@@ -110,14 +110,7 @@ def _require(doc: dict, key: str, kind, path: Path):
 def load_ros_map(path: str | Path) -> OccupancyGrid:
     """Load a ROS/Nav2 map YAML (and the image it names, relative to the YAML's folder)."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: map file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read map file ({exc})") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    doc = read_yaml(path, "map file")
     if not isinstance(doc, dict):
         raise InputError(f"{path}: a map YAML must be a mapping of keys, got {type(doc).__name__}")
 

@@ -21,6 +21,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from drlplan.errors import InputError
+from drlplan.io.files import read_json
 from drlplan.vehicle import PRESETS, Vehicle, get_vehicle
 from drlplan.world.loader import BUILTIN_PREFIX, load_map
 from drlplan.world.scenarios import Scenario
@@ -57,14 +58,7 @@ def parse_vehicle(value, where: str) -> Vehicle:
 def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario JSON and load the map it names."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: scenario file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read scenario file ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    doc = read_json(path, "scenario file")
     if not isinstance(doc, dict):
         raise InputError(f"{path}: a scenario must be a JSON object")
     for key in REQUIRED_KEYS:

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from drlplan.errors import InputError
+from drlplan.io.files import read_text
 from drlplan.world.grid import OCCUPIED, OccupancyGrid
 from drlplan.world.polygon import pack_polygons, polygons_intersect
 
@@ -92,12 +93,7 @@ def _rasterise(verts, offsets, ox, oy, res, height, width):
 def load_tpcap(path: str | Path) -> ParkingCase:
     """Read a TPCAP case file; far-away cases are recentred by an exact integer offset."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{path}: TPCAP case file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read TPCAP case ({exc})") from None
+    text = read_text(path, "TPCAP case file")
     fields = [f.strip() for f in text.replace("\n", ",").split(",") if f.strip()]
     try:
         values = [Decimal(f) for f in fields]
