@@ -122,3 +122,13 @@ def test_plan_no_path_exit_1_and_bad_start_exit_2(tmp_path):
     res = run("plan", "--map", room, "--start", "0.5", "2.5", "0", "--goal", "2.15", "0.85", "0", "--out", out,
               "--params", tmp_path / "missing.yaml")
     assert res.returncode == 2 and "missing.yaml" in res.stderr
+
+
+def test_sim_writes_a_gif(tmp_path):
+    gif = tmp_path / "episode.gif"
+    res = run("sim", "--task", "open", "--seed", "1", "--policy", "straight", "--gif", gif)
+    assert res.returncode == 0, res.stderr
+    frames = Image.open(gif).n_frames
+    assert frames > 5 and "outcome" in res.stdout
+    bad = run("sim", "--policy", "nope", "--gif", gif)
+    assert bad.returncode == 2 and "unknown policy" in bad.stderr

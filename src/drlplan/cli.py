@@ -180,6 +180,17 @@ def cmd_bench(args) -> int:
     return importlib.import_module(BENCHES[args.name]).main(args.rest)
 
 
+def cmd_sim(args) -> int:
+    from drlplan.rl.sim_cli import run_sim
+
+    summary = run_sim(args.task, args.seed, args.policy, Path(args.gif), args.episodes, difficulty=args.difficulty)
+    for k, ep in enumerate(summary["episodes"]):
+        print(f"episode {k}: " + ", ".join(f"{key} {value:.3g}" if isinstance(value, float) else f"{key} {value}"
+                                          for key, value in ep.items()))
+    print(f"wrote {summary['gif']} ({summary['frames']} frames)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every verb."""
     parser = argparse.ArgumentParser(prog="drlplan", description="Path planning for car-like robots.")
@@ -207,6 +218,15 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", required=True, help="output plan.json")
     plan.add_argument("--plot", default=None, help="output picture (PNG)")
     plan.set_defaults(func=cmd_plan)
+
+    sim = verbs.add_parser("sim", help="drive the lidar simulator with a policy and write a GIF")
+    sim.add_argument("--task", default="open", help="built-in scenario name")
+    sim.add_argument("--difficulty", default="medium", choices=("easy", "medium", "hard"))
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--policy", default="straight", help="random or straight")
+    sim.add_argument("--episodes", type=int, default=1)
+    sim.add_argument("--gif", required=True, help="output GIF")
+    sim.set_defaults(func=cmd_sim)
 
     bench = verbs.add_parser("bench", help="run a benchmark (planners, sim, geometry, maps); see NAME --help")
     bench.add_argument("name", choices=tuple(BENCHES))

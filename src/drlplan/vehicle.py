@@ -15,6 +15,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from drlplan.errors import InputError
 
@@ -111,22 +112,39 @@ class Vehicle:
         return {**asdict(self), "min_turning_radius": self.min_turning_radius}
 
 
+@njit(cache=True)
+def bicycle_arc_nb(x, y, theta, v, delta, dt, wheelbase):
+    """Eq. (2) for one robot: the exact arc of eq. (1) under constant ``v`` and ``delta`` for ``dt``."""
+    kappa = math.tan(delta) / wheelbase
+    ds = v * dt
+    dtheta = ds * kappa
+    if abs(dtheta) < 1e-9:
+        chord = ds * (1.0 - dtheta * dtheta / 24.0)
+    else:
+        # sin(a + d) - sin(a) = 2 cos(a + d/2) sin(d/2): the stable form of the arc displacement.
+        chord = 2.0 * math.sin(dtheta / 2.0) / kappa
+    mid = theta + dtheta / 2.0
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + dtheta
+
+
+@njit(cache=True)
+def _bicycle_many(x, y, theta, v, delta, dt, wheelbase, out):
+    for i in range(x.shape[0]):
+        out[0, i], out[1, i], out[2, i] = bicycle_arc_nb(x[i], y[i], theta[i], v[i], delta[i], dt, wheelbase)
+
+
 def bicycle_step(x, y, theta, v, delta, dt: float, wheelbase: float):
     """Advance the kinematic bicycle model by ``dt`` with constant ``v`` and ``delta`` (eq. 2, exact).
 
-    Works element-wise on floats or numpy arrays (one robot or many). Returns ``(x, y, theta)`` with
-    ``theta`` left unwrapped.
+    Works element-wise on floats or numpy arrays (one robot or many, broadcast together). Returns
+    ``(x, y, theta)`` with ``theta`` left unwrapped.
     """
-    x, y, theta, v, delta = (np.asarray(a, dtype=np.float64) for a in (x, y, theta, v, delta))
-    kappa = np.tan(delta) / wheelbase
-    ds = v * dt
-    dtheta = ds * kappa
-    straight = np.abs(dtheta) < 1e-9
-    # sin(a + d) - sin(a) = 2 cos(a + d/2) sin(d/2): the stable form of the arc displacement.
-    chord = np.where(straight, ds * (1.0 - dtheta**2 / 24.0),
-                     2.0 * np.sin(dtheta / 2.0) / np.where(straight, 1.0, kappa))
-    mid = theta + dtheta / 2.0
-    return x + chord * np.cos(mid), y + chord * np.sin(mid), theta + dtheta
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (x, y, theta, v, delta)))
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a).ravel() for a in arrays]
+    out = np.empty((3, flat[0].shape[0]))
+    _bicycle_many(*flat, float(dt), float(wheelbase), out)
+    return tuple(o.reshape(shape) if shape else float(o[0]) for o in out)
 
 
 def bicycle_derivative(theta, v, delta, wheelbase: float):

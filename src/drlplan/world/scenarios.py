@@ -700,12 +700,18 @@ def footprint_centre(vehicle: Vehicle, pose: Pose) -> tuple[float, float]:
     return pose[0] + shift * math.cos(pose[2]), pose[1] + shift * math.sin(pose[2])
 
 
-def same_free_component(grid: OccupancyGrid, vehicle: Vehicle, a: Pose, b: Pose) -> bool:
-    """True if the footprint centres of poses ``a`` and ``b`` lie in one 4-connected region of free cells
-    after obstacles are inflated by half the car's width (a cell stays free when its centre is more than
-    ``width / 2 + resolution / 2`` from every obstacle cell centre and from the map's border)."""
+def free_regions(grid: OccupancyGrid, vehicle: Vehicle) -> np.ndarray:
+    """Labels (int32, 0 = blocked) of the 4-connected regions of free cells after obstacles are inflated by
+    half the car's width: a cell stays free when its centre is more than ``width / 2 + resolution / 2`` from
+    every obstacle cell centre and from the map's border."""
     free = grid.distance_field.distance > vehicle.width / 2 + grid.resolution / 2
     labels, _ = ndimage.label(free)
+    return labels.astype(np.int32)
+
+
+def same_free_component(grid: OccupancyGrid, vehicle: Vehicle, a: Pose, b: Pose) -> bool:
+    """True if the footprint centres of poses ``a`` and ``b`` lie in one region of :func:`free_regions`."""
+    labels = free_regions(grid, vehicle)
     found = []
     for pose in (a, b):
         col, row = grid.world_to_cell(*footprint_centre(vehicle, pose))

@@ -1,0 +1,74 @@
+"""The reward of the paper's eq. (4), in one place.
+
+On every step::
+
+    reward = step + final_goal
+    step       = progress * (d_prev - d)        # decrease of the distance to the goal over this step
+    final_goal = collision  (-20)  on the step that ends in a collision,
+                 goal       (+25)  on the step that reaches the goal,
+                 timeout    (0)    on the step that ends the episode by timeout (a truncation),
+                 0                 otherwise.
+
+``d`` is the Euclidean distance from the rear-axle centre to the goal position. The defaults are the paper's
+weights. A collision takes precedence over reaching the goal on the same step, and a timeout only counts when
+the step ended neither way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple, dataclass, fields
+
+import numpy as np
+from numba import njit
+
+from drlplan.errors import InputError
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of eq. (4): ``progress`` per metre of approach, one-off terms at the end of an episode."""
+
+    progress: float = 1.0  # reward per metre the distance to the goal decreased
+    collision: float = -20.0  # on the step that ends in a collision
+    goal: float = 25.0  # on the step that reaches the goal
+    timeout: float = 0.0  # on the step that ends the episode by timeout (truncation)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"sim config: reward.{f.name} must be a finite number, got {value!r}")
+
+    def as_array(self) -> np.ndarray:
+        """``[progress, collision, goal, timeout]`` for the kernels."""
+        return np.array(astuple(self), dtype=np.float64)
+
+
+@njit(cache=True)
+def step_reward(d_prev, d, collided, reached, timed_out, weights):
+    """Eq. (4) for one robot and one step; ``weights`` is :meth:`RewardWeights.as_array` (numba)."""
+    if collided:
+        final_goal = weights[1]
+    elif reached:
+        final_goal = weights[2]
+    elif timed_out:
+        final_goal = weights[3]
+    else:
+        final_goal = 0.0
+    return weights[0] * (d_prev - d) + final_goal
+
+
+@njit(cache=True)
+def _rewards(d_prev, d, collided, reached, timed_out, weights, out):
+    for i in range(out.shape[0]):
+        out[i] = step_reward(d_prev[i], d[i], collided[i], reached[i], timed_out[i], weights)
+
+
+def compute_reward(d_prev, d, collided, reached, timed_out, weights: RewardWeights) -> np.ndarray:
+    """Eq. (4) for a batch of robots (arrays of equal length); see the module docstring."""
+    d_prev = np.asarray(d_prev, dtype=np.float64)
+    out = np.empty(d_prev.shape[0])
+    _rewards(d_prev, np.asarray(d, dtype=np.float64), np.asarray(collided, dtype=bool),
+             np.asarray(reached, dtype=bool), np.asarray(timed_out, dtype=bool), weights.as_array(), out)
+    return out

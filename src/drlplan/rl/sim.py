@@ -1,0 +1,324 @@
+"""The array simulator: N car-like robots with 2D lidars, stepped at once.
+
+All robots live in arrays; one compiled kernel (parallel over robots) moves each robot by the bicycle model,
+tests its footprint for collision, measures the distance and bearing to its goal and casts its lidar. There is
+no Python loop over robots or beams. Each robot drives on a map of the pool (:mod:`drlplan.rl.tasks`), draws
+its tasks and its lidar noise from its own counter-based random stream, and therefore follows exactly the same
+trajectory whether it is simulated alone or among thousands.
+
+**Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``): ``a[0]`` is the speed,
+``a[0] * max_speed`` forward and ``a[0] * max_reverse_speed`` backwards (with ``allow_reverse=False``,
+``(a[0] + 1) / 2 * max_speed``), ``a[1] * max_steer`` the steering angle. Both hold for one step ``dt``.
+
+**Observation** ``(N, beams + 5)`` float32, per robot::
+
+    [ranges_1 .. ranges_B / lidar_range,            # in [0, 1]; beam k at 2 pi k / B from the heading
+     min(goal distance / goal_distance_scale, 1),   # in [0, 1]
+     sin(goal bearing), cos(goal bearing),          # bearing of the goal position in the robot frame
+     speed / max_speed,                             # in [-1, 1]
+     steering / max_steer]                          # in [-1, 1]
+
+An episode ends by *termination* on a collision (the footprint touches an obstacle or leaves the map) or on
+reaching the goal (rear axle within ``goal_radius`` of the goal position), and by *truncation* after
+``max_steps`` steps. Collision and goal are tested at the pose after each step. Rewards follow eq. (4)
+(:mod:`drlplan.rl.reward`).
+
+Episodes start with :meth:`NavSim.reset` (tasks drawn from the pool) or :meth:`NavSim.place` (given tasks);
+``NavSim.step(actions, restart=done)`` restarts finished robots within the same kernel call.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from drlplan.errors import InputError
+from drlplan.geometry.angles import wrap_angle_nb
+from drlplan.rl.config import SimConfig
+from drlplan.rl.lidar import beam_angles, scan_nb
+from drlplan.rl.reward import step_reward
+from drlplan.rl.tasks import (STREAM_DROPOUT, STREAM_NOISE, SuccessCurriculum, counter_uniform, draw_task_nb,
+                              map_field_nb, map_grid_nb, map_stack, scenario_pool, seed_key, task_args)
+from drlplan.vehicle import bicycle_arc_nb
+from drlplan.world.collision import FootprintChecker, pose_collides_nb
+from drlplan.world.polygon import pack_polygons
+from drlplan.world.scenarios import Scenario
+
+#: Batches of at least this many robots run on all numba threads; smaller ones on one (no thread start-up).
+PARALLEL_MIN_ROBOTS = 64
+#: Entries after the lidar ranges in an observation.
+EXTRA_OBS = 5
+
+
+class SimStep(NamedTuple):
+    """What :meth:`NavSim.step` returns, one entry per robot."""
+
+    obs: np.ndarray  # (N, obs_dim) float32
+    reward: np.ndarray  # (N,) float64
+    terminated: np.ndarray  # (N,) bool: collision or goal
+    truncated: np.ndarray  # (N,) bool: timeout
+
+
+# What the kernel does to a robot (its entry in the ``modes`` array).
+STEP, NEW_TASK, PLACED_TASK = 0, 1, 2
+
+
+@njit(cache=True)
+def _update_one(i, modes, actions, state, maps, car, sensor, tasks, rules, out):
+    """Robot ``i``: apply its action for one step (eq. 2), or start a new episode (on a task drawn now, or one
+    already placed); then test collision, measure the goal, scan, observe and, after a step, score eq. (4).
+
+    The tuples are built by :class:`NavSim` and :func:`~drlplan.rl.tasks.task_args` (``tasks``),
+    :meth:`~drlplan.rl.tasks.MapStack.kernel_args` (``maps``); their order is the unpacking below.
+    """
+    pose, start, goal, speed, steer, map_index, keys, episodes, steps, distance = state
+    params, geom, discs, verts, offsets, bounds = car
+    beam_cos, beam_sin, lid = sensor
+    limits, weights = rules
+    collided, reached, reward, terminated, truncated, ranges, obs, corners = out
+    dt, wheelbase, max_speed, max_reverse, max_steer = params[0], params[1], params[2], params[3], params[4]
+    reverse, disc_radius = params[5] > 0.0, params[6]
+    lidar_range, offset, noise_std, dropout, goal_scale = lid[0], lid[1], lid[2], lid[3], lid[4]
+    mode = modes[i]
+    d_prev = distance[i]
+    if mode == STEP:
+        throttle = min(max(actions[i, 0], -1.0), 1.0)
+        if not reverse:
+            speed[i] = (throttle + 1.0) / 2.0 * max_speed
+        elif throttle >= 0.0:
+            speed[i] = throttle * max_speed
+        else:
+            speed[i] = throttle * max_reverse
+        steer[i] = min(max(actions[i, 1], -1.0), 1.0) * max_steer
+        steps[i] += 1
+        x, y, th = bicycle_arc_nb(pose[i, 0], pose[i, 1], pose[i, 2], speed[i], steer[i], dt, wheelbase)
+        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, wrap_angle_nb(th)
+    else:
+        episodes[i] += 1
+        if mode == NEW_TASK:
+            draw_task_nb(i, keys, episodes, tasks, maps, map_index, start, goal, corners[i])
+        pose[i, :] = start[i, :]
+        speed[i] = 0.0
+        steer[i] = 0.0
+        steps[i] = 0
+    x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+    obst, dist, res, ox, oy, margin, extent = map_grid_nb(maps, map_index[i])
+    collided[i] = pose_collides_nb(x, y, th, (dist, obst, discs, geom, verts, offsets, bounds, extent),
+                                   (res, ox, oy, margin, disc_radius, False), True, corners[i])
+    gx, gy = goal[i, 0] - x, goal[i, 1] - y
+    d = math.hypot(gx, gy)
+    distance[i] = d
+    beams = beam_cos.shape[0]
+    field, base, height, width = map_field_nb(maps, map_index[i])
+    scan_nb(field, base, height, width, res, ox, oy, x, y, th, offset, beam_cos, beam_sin, lidar_range, ranges[i])
+    key, ep = keys[i], episodes[i]
+    for k in range(beams):
+        r = ranges[i, k]
+        draw = steps[i] * beams + k
+        if dropout > 0.0 and counter_uniform(key, STREAM_DROPOUT, ep, draw) < dropout:
+            r = lidar_range
+        elif noise_std > 0.0:
+            u1 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw)
+            u2 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw + 1)
+            r += noise_std * math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+            r = min(max(r, 0.0), lidar_range)
+        ranges[i, k] = r
+        obs[i, k] = r / lidar_range
+    c, s = math.cos(th), math.sin(th)
+    obs[i, beams] = min(d / goal_scale, 1.0)
+    obs[i, beams + 1] = (-s * gx + c * gy) / d if d > 0.0 else 0.0
+    obs[i, beams + 2] = (c * gx + s * gy) / d if d > 0.0 else 1.0
+    obs[i, beams + 3] = min(max(speed[i] / max_speed, -1.0), 1.0)
+    obs[i, beams + 4] = steer[i] / max_steer
+    if mode == STEP:
+        reached[i] = d <= limits[0] and not collided[i]
+        terminated[i] = collided[i] or reached[i]
+        truncated[i] = steps[i] >= limits[1] and not terminated[i]
+        reward[i] = step_reward(d_prev, d, collided[i], reached[i], truncated[i], weights)
+    else:
+        reached[i] = False
+        terminated[i] = False
+        truncated[i] = False
+        reward[i] = 0.0
+
+
+@njit(cache=True)
+def _update_serial(idx, modes, actions, state, maps, car, sensor, tasks, rules, out):
+    for j in range(idx.shape[0]):
+        _update_one(idx[j], modes, actions, state, maps, car, sensor, tasks, rules, out)
+
+
+@njit(cache=True, parallel=True)
+def _update_parallel(idx, modes, actions, state, maps, car, sensor, tasks, rules, out):
+    for j in prange(idx.shape[0]):
+        _update_one(idx[j], modes, actions, state, maps, car, sensor, tasks, rules, out)
+
+
+class NavSim:
+    """``num_robots`` robots on the maps of a task pool (see the module docstring).
+
+    ``scenarios`` replaces the built-in pool by your own maps and tasks (then :meth:`set_difficulty` is not
+    available); ``curriculum`` (e.g. :class:`~drlplan.rl.tasks.SuccessCurriculum`) picks the difficulty of
+    new episodes from the success of finished ones, starting at its first level.
+    """
+
+    def __init__(self, num_robots: int, config: SimConfig | None = None, *,
+                 scenarios: list[Scenario] | None = None, curriculum: SuccessCurriculum | None = None):
+        if isinstance(num_robots, bool) or not isinstance(num_robots, (int, np.integer)) or num_robots < 1:
+            raise InputError(f"num_robots must be a positive integer, got {num_robots!r}")
+        self.config = SimConfig.resolve(config)
+        self.num_robots = n = int(num_robots)
+        self.vehicle = car = self.config.car
+        self.curriculum = curriculum
+        self._custom = scenarios is not None
+        if self._custom:
+            self._scenarios = tuple(scenarios)
+            self._levels = {self.config.difficulty: np.arange(len(self._scenarios))}
+            self.maps = map_stack(self._scenarios, car)
+            self._activate(self.config.difficulty)
+        else:
+            self._scenarios = ()
+            self._levels = {}
+            self.set_difficulty(curriculum.level if curriculum is not None else self.config.difficulty)
+        checker = FootprintChecker(self.maps.grid(0), car)
+        self._car = (np.array([self.config.dt, car.wheelbase, car.max_speed, car.max_reverse_speed, car.max_steer,
+                               float(self.config.allow_reverse), checker.disc_radius]),
+                     np.array([car.front, car.rear_overhang, car.width / 2]), checker.disc_offsets,
+                     *pack_polygons([]), np.zeros((0, 4)))  # no obstacle polygons: cells only
+        angles = beam_angles(self.config.beams)
+        cfg = self.config
+        self._sensor = (np.cos(angles), np.sin(angles),
+                        np.array([cfg.lidar_range, cfg.sensor_offset, cfg.lidar_noise_std, cfg.lidar_dropout,
+                                  cfg.goal_distance_scale]))
+        self._rules = (np.array([cfg.goal_radius, cfg.max_steps], dtype=np.float64), cfg.reward.as_array())
+        self._all = np.arange(n)
+        self.pose = np.zeros((n, 3))
+        self.start = np.zeros((n, 3))
+        self.goal = np.zeros((n, 3))
+        self.speed = np.zeros(n)
+        self.steer = np.zeros(n)
+        self.map_index = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.episode = np.full(n, -1, dtype=np.int64)
+        self.keys = np.zeros(n, dtype=np.uint64)
+        self.seeded = np.zeros(n, dtype=bool)
+        self.distance = np.zeros(n)
+        self.collided = np.zeros(n, dtype=bool)
+        self.reached = np.zeros(n, dtype=bool)
+        self._reward = np.zeros(n)
+        self._terminated = np.zeros(n, dtype=bool)
+        self._truncated = np.zeros(n, dtype=bool)
+        self._modes = np.zeros(n, dtype=np.int8)
+        self.ranges = np.zeros((n, cfg.beams))
+        self.obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+        self._corners = np.zeros((n, 4, 2))  # scratch of the exact footprint test
+        self._no_actions = np.zeros((0, 2))
+
+    # ----------------------------------------------------------------- layout
+    @property
+    def obs_dim(self) -> int:
+        """Length of one robot's observation: ``beams + 5``."""
+        return self.config.beams + EXTRA_OBS
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of an observation (for a ``gymnasium.spaces.Box``)."""
+        low = np.zeros(self.obs_dim, dtype=np.float32)
+        low[self.config.beams + 1:] = -1.0
+        return low, np.ones(self.obs_dim, dtype=np.float32)
+
+    # ----------------------------------------------------------------- tasks
+    def set_difficulty(self, level: str) -> None:
+        """Use the pool of ``level`` (easy, medium, hard) for episodes that start from now on."""
+        if self._custom:
+            raise InputError("set_difficulty needs the built-in map pools; this simulator has its own scenarios")
+        cfg = self.config
+        if level not in self._levels:
+            pool = scenario_pool(cfg.tasks, level, cfg.car, cfg.map_pool_size, cfg.map_seed)  # checks `level`
+            self._levels[level] = np.arange(len(self._scenarios), len(self._scenarios) + len(pool))
+            self._scenarios += pool
+            self.maps = map_stack(self._scenarios, cfg.car)
+        self._activate(level)
+
+    def _activate(self, level: str) -> None:
+        cfg = self.config
+        self.difficulty = level
+        self._tasks = task_args(self._levels[level], cfg.random_task_prob, cfg.task_min_distance, cfg.car,
+                                self.maps)
+
+    def seed(self, seeds, idx=None) -> None:
+        """Give robots ``idx`` (default: all) the random streams of integer ``seeds`` and restart their
+        episode count; a ``None`` seed draws fresh entropy."""
+        idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
+        if len(seeds) != idx.shape[0]:
+            raise InputError(f"expected {idx.shape[0]} seeds, got {len(seeds)}")
+        for i, s in zip(idx, seeds):
+            self.keys[i] = seed_key(np.random.SeedSequence().entropy if s is None else s)
+        self.seeded[idx] = True
+        self.episode[idx] = -1
+
+    def reset(self, idx=None) -> np.ndarray:
+        """Start new episodes for robots ``idx`` (default: all) with newly drawn tasks; returns all
+        observations. Robots never seeded get fresh entropy."""
+        idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
+        fresh = idx[~self.seeded[idx]]
+        if fresh.size:
+            self.seed([None] * fresh.size, fresh)
+        self._modes[idx] = NEW_TASK
+        self._update(idx, self._no_actions)
+        return self.obs
+
+    def place(self, idx, start, goal, map_index) -> np.ndarray:
+        """Start new episodes for robots ``idx`` on given tasks: rear-axle ``start`` and ``goal`` poses
+        ``(len(idx), 3)`` on maps ``map_index`` of :attr:`maps`; returns all observations."""
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        start = np.asarray(start, dtype=np.float64).reshape(idx.size, 3)
+        goal = np.asarray(goal, dtype=np.float64).reshape(idx.size, 3)
+        maps = np.broadcast_to(np.asarray(map_index, dtype=np.int64), idx.shape)
+        if not (np.isfinite(start).all() and np.isfinite(goal).all()):
+            raise InputError("start and goal poses must be finite")
+        if maps.min() < 0 or maps.max() >= len(self.maps):
+            raise InputError(f"map_index must lie in 0..{len(self.maps) - 1}")
+        self.start[idx], self.goal[idx], self.map_index[idx] = start, goal, maps
+        self._modes[idx] = PLACED_TASK
+        self._update(idx, self._no_actions)
+        return self.obs
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, actions, restart=None) -> SimStep:
+        """Apply ``actions`` ``(N, 2)`` for one ``dt``; robots where ``restart`` is True start a new episode
+        instead (next-step autoreset: their action is ignored, their reward 0, not terminated or truncated)."""
+        n = self.num_robots
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (n, 2):
+            raise ValueError(f"actions must have shape ({n}, 2), got {a.shape}")
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+            raise ValueError(f"actions must be finite: NaN or inf for robot(s) {bad[:10].tolist()}")
+        self._modes[:] = STEP
+        if restart is not None:
+            self._modes[restart] = NEW_TASK
+        self._update(self._all, a)
+        if self.curriculum is not None:
+            done = self._terminated | self._truncated
+            if done.any():
+                level = self.curriculum.update(self.reached[done])
+                if level != self.difficulty:
+                    self.set_difficulty(level)
+        return SimStep(self.obs.copy(), self._reward.copy(), self._terminated.copy(), self._truncated.copy())
+
+    def _update(self, idx: np.ndarray, actions: np.ndarray) -> None:
+        kernel = _update_parallel if idx.shape[0] >= PARALLEL_MIN_ROBOTS else _update_serial
+        state = (self.pose, self.start, self.goal, self.speed, self.steer, self.map_index, self.keys, self.episode,
+                 self.steps, self.distance)
+        out = (self.collided, self.reached, self._reward, self._terminated, self._truncated, self.ranges, self.obs,
+               self._corners)
+        kernel(idx, self._modes, actions, state, self.maps.kernel_args(), self._car, self._sensor, self._tasks,
+               self._rules, out)
+
+    def infos(self) -> dict[str, np.ndarray]:
+        """Per-robot arrays: ``distance_to_goal`` (m), ``collision``, ``is_success`` and ``map_index``."""
+        return {"distance_to_goal": self.distance.copy(), "collision": self.collided.copy(),
+                "is_success": self.reached.copy(), "map_index": self.map_index.copy()}

@@ -1,0 +1,105 @@
+"""``drlplan sim``: run episodes of ``drlplan/Nav-v0`` on a built-in scenario with a simple policy and
+write them as a GIF (map, lidar rays, car footprint, goal, trail).
+
+Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from the scenario's own start to its
+own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
+the lidar sees an obstacle ahead) or, from Python, any callable mapping an observation to an action. Trained
+policy files are not read yet.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drlplan.errors import InputError
+from drlplan.rl.config import SimConfig
+from drlplan.rl.env import NavEnv
+from drlplan.rl.render import save_gif
+
+Policy = Callable[[np.ndarray], np.ndarray]
+POLICIES = ("random", "straight")
+#: Half-angle (rad) of the cone ahead in which the ``straight`` policy looks for obstacles.
+LOOK_AHEAD_HALF_ANGLE = math.radians(30)
+
+
+def random_policy(seed: int) -> Policy:
+    """Uniform actions in [-1, 1]^2 from a seeded generator."""
+    rng = np.random.default_rng(seed)
+    return lambda obs: rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+
+
+def straight_policy(config: SimConfig) -> Policy:
+    """Steer toward the goal bearing; drive at a speed that drops with the free range straight ahead."""
+    beams, car = config.beams, config.car
+    angles = 2 * np.pi * np.arange(beams) / beams
+    ahead = np.abs(np.angle(np.exp(1j * angles))) <= LOOK_AHEAD_HALF_ANGLE
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        bearing = math.atan2(obs[beams + 1], obs[beams + 2])
+        free_ahead = float(obs[:beams][ahead].min()) * config.lidar_range
+        speed = min(1.0, max(0.15, (free_ahead - car.length) / (2 * car.length)))
+        return np.array([speed, np.clip(bearing / car.max_steer, -1.0, 1.0)], dtype=np.float32)
+
+    return act
+
+
+def make_policy(policy: str | Policy, config: SimConfig, seed: int) -> Policy:
+    """A policy callable from a name (``random``, ``straight``) or a callable given as is."""
+    if callable(policy):
+        return policy
+    if policy == "random":
+        return random_policy(seed)
+    if policy == "straight":
+        return straight_policy(config)
+    raise InputError(f"unknown policy {policy!r}; use one of {', '.join(POLICIES)} "
+                     "(trained-policy files are not supported yet) or pass a callable from Python")
+
+
+def run_sim(task: str, seed: int, policy: str | Policy, gif: str | Path | None, episodes: int = 1, *,
+            difficulty: str = "medium", config: SimConfig | Mapping[str, Any] | None = None,
+            fps: float | None = None) -> dict[str, Any]:
+    """Run ``episodes`` episodes (see the module docstring); write them to ``gif`` if given.
+
+    ``config`` sets other simulator fields (its task, pool and difficulty fields are replaced). Returns a
+    JSON-ready summary: per episode its seed, steps, return, outcome (goal, collision or timeout) and final
+    distance to the goal.
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise InputError(f"episodes must be a positive integer, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    base = SimConfig.resolve(config)
+    frames: list[np.ndarray] = []
+    results = []
+    act = None
+    for k in range(episodes):
+        cfg = SimConfig.resolve(base, tasks=(task,), difficulty=difficulty, map_pool_size=1, map_seed=seed + k,
+                                random_task_prob=0.0)
+        act = act or make_policy(policy, cfg, seed)
+        env = NavEnv(cfg, render_mode="rgb_array" if gif is not None else None)
+        obs, info = env.reset(seed=seed + k)
+        if gif is not None:
+            frames.append(env.render())
+        total, steps, done = 0.0, 0, False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(act(obs))
+            total += reward
+            steps += 1
+            done = terminated or truncated
+            if gif is not None:
+                frames.append(env.render())
+        env.close()
+        outcome = "collision" if info["collision"] else "goal" if info["is_success"] else "timeout"
+        results.append({"seed": seed + k, "steps": steps, "return": total, "outcome": outcome,
+                        "final_distance": info["distance_to_goal"]})
+    out = None
+    if gif is not None:
+        out = str(save_gif(frames, gif, fps or 1.0 / base.dt))
+    return {"task": task, "difficulty": difficulty, "seed": seed,
+            "policy": policy if isinstance(policy, str) else getattr(policy, "__name__", "callable"),
+            "episodes": results, "gif": out, "frames": len(frames)}

@@ -1,0 +1,263 @@
+"""Tasks for the simulator: which map each robot drives on, from where to where, and how hard.
+
+**Map pool.** Generating a scenario takes milliseconds, so the simulator does not make one per episode: for each
+difficulty it generates a pool of ``map_pool_size`` built-in scenarios once (map ``k`` is scenario
+``tasks[k % len(tasks)]`` with seed ``map_seed + k // len(tasks)``) and packs their grids into flat arrays for
+the kernels (:class:`MapStack`). Pools are cached per process, so many environments share one copy.
+
+**Episode draws.** At every reset a robot draws, from its own counter-based random stream (a hash of its seed,
+its episode number and a draw index, so the draw does not depend on the other robots), a map of the current
+difficulty's pool and then, with probability ``random_task_prob``, a random task on it: a start and a goal pose
+uniform over the map, both clear of obstacles by the scenarios' safety margin, with footprint centres in the
+same connected free region (the rule of :func:`drlplan.world.scenarios.same_free_component`) and at least
+``task_min_distance`` apart. Otherwise, or when no random pose is found in :data:`MAX_POSE_DRAWS` draws, the
+robot gets the scenario's own start and goal.
+
+**Curriculum.** :meth:`drlplan.rl.sim.NavSim.set_difficulty` switches the pool used by later episodes; a
+:class:`SuccessCurriculum` passed to the simulator calls it from the success rate of finished episodes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from functools import lru_cache
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+
+from drlplan.errors import InputError
+from drlplan.rl.lidar import ray_field
+from drlplan.vehicle import Vehicle
+from drlplan.world.collision import _rect_hits_cells
+from drlplan.world.grid import OccupancyGrid
+from drlplan.world.scenarios import DIFFICULTIES, SAFETY_FRACTION, Scenario, free_regions, make_scenario
+
+#: Random start (and then goal) poses drawn per episode before falling back to the scenario's own task.
+MAX_POSE_DRAWS = 64
+
+# Streams of the counter-based generator: each kind of draw has its own.
+STREAM_TASK = 1
+STREAM_NOISE = 2
+STREAM_DROPOUT = 3
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+def seed_key(seed: int) -> np.uint64:
+    """The 64-bit key of a robot's random streams for an integer seed."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    return np.random.SeedSequence(int(seed)).generate_state(1, np.uint64)[0]
+
+
+@njit(cache=True)
+def _mix64(z):
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def counter_uniform(key, stream, a, b):
+    """A uniform draw in [0, 1) determined by ``(key, stream, a, b)`` (SplitMix64 finaliser; numba)."""
+    h = _mix64(key ^ (np.uint64(stream) * _GOLDEN))
+    h = _mix64(h ^ np.uint64(a))
+    h = _mix64(h ^ np.uint64(b))
+    return float(h >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@lru_cache(maxsize=32)
+def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, size: int,
+                  map_seed: int) -> tuple[Scenario, ...]:
+    """The pool of built-in scenarios for one difficulty (see the module docstring; cached)."""
+    return tuple(make_scenario(tasks[k % len(tasks)], map_seed + k // len(tasks), vehicle, difficulty)
+                 for k in range(size))
+
+
+class MapStack:
+    """The grids of a list of scenarios packed flat for the kernels, with their own tasks.
+
+    Map ``k`` occupies ``[offsets[k], offsets[k + 1])`` of the flat arrays as a row-major ``shapes[k]``
+    block: ``obstacles`` (bool), ``distance`` (the distance field, metres) and ``labels`` (connected free
+    regions for task draws, 0 where the car's centre does not fit); the lidar's padded
+    :func:`~drlplan.rl.lidar.ray_field` occupies ``[field_offsets[k], field_offsets[k + 1])`` of ``field``.
+    ``geo[k]`` is ``(resolution, ox, oy)``, ``extent[k]`` the grid's extent, ``margin[k]`` the distance
+    field's safety margin, ``tasks[k]`` the scenario's start and goal. Obstacles are the grids' cells (exact
+    obstacle polygons, where a grid has them, are not used).
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario], vehicle: Vehicle):
+        if not scenarios:
+            raise InputError("the simulator needs at least one map")
+        self.scenarios = tuple(scenarios)
+        grids = [s.grid for s in self.scenarios]
+        self.offsets = _block_offsets([g.width * g.height for g in grids])
+        self.field_offsets = _block_offsets([(g.width + 2) * (g.height + 2) for g in grids])
+        self.shapes = np.array([[g.height, g.width] for g in grids], dtype=np.int64)
+        self.geo = np.array([[g.resolution, g.origin[0], g.origin[1]] for g in grids])
+        self.extent = np.array([g.extent for g in grids])
+        self.margin = np.array([g.distance_field.margin for g in grids])
+        self.obstacles = np.concatenate([g.obstacles.ravel() for g in grids])
+        self.distance = np.concatenate([g.distance_field.distance.ravel() for g in grids])
+        self.labels = np.concatenate([free_regions(g, vehicle).ravel() for g in grids])
+        self.field = np.concatenate([ray_field(g).ravel() for g in grids])
+        self.tasks = np.array([[*s.start, *s.goal] for s in self.scenarios])
+        for arr in (self.offsets, self.shapes, self.geo, self.extent, self.margin, self.obstacles, self.distance,
+                    self.labels, self.field_offsets, self.field, self.tasks):
+            arr.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def grid(self, k: int) -> OccupancyGrid:
+        """The grid of map ``k``."""
+        return self.scenarios[k].grid
+
+    def kernel_args(self) -> tuple:
+        """The arrays the kernels take, as one tuple (read with :func:`map_grid_nb` and its siblings)."""
+        return (self.obstacles, self.distance, self.labels, self.field, self.offsets, self.field_offsets,
+                self.shapes, self.geo, self.extent, self.margin)
+
+
+def _block_offsets(sizes: list[int]) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+
+
+@lru_cache(maxsize=32)
+def map_stack(scenarios: tuple[Scenario, ...], vehicle: Vehicle) -> MapStack:
+    """A :class:`MapStack` of the scenarios (cached, so environments built alike share one)."""
+    return MapStack(scenarios, vehicle)
+
+
+@njit(cache=True)
+def map_grid_nb(maps, m):
+    """Map ``m`` of a :meth:`MapStack.kernel_args` tuple: ``(obstacles, distance, res, ox, oy, margin,
+    extent)`` with 2D views of the flat arrays (numba)."""
+    obstacles, distance, _, _, offsets, _, shapes, geo, extent, margin = maps
+    h, w = shapes[m, 0], shapes[m, 1]
+    o0, o1 = offsets[m], offsets[m + 1]
+    return (obstacles[o0:o1].reshape((h, w)), distance[o0:o1].reshape((h, w)), geo[m, 0], geo[m, 1], geo[m, 2],
+            margin[m], extent[m])
+
+
+@njit(cache=True)
+def map_labels_nb(maps, m):
+    """The free-region labels of map ``m`` as a 2D view (numba)."""
+    _, _, labels, _, offsets, _, shapes, _, _, _ = maps
+    return labels[offsets[m]:offsets[m + 1]].reshape((shapes[m, 0], shapes[m, 1]))
+
+
+@njit(cache=True)
+def map_field_nb(maps, m):
+    """The lidar field of map ``m``: ``(flat array, first index, height, width)`` of the padded block (numba)."""
+    _, _, _, field, _, field_offsets, shapes, _, _, _ = maps
+    return field, field_offsets[m], shapes[m, 0] + 2, shapes[m, 1] + 2
+
+
+@njit(cache=True)
+def _random_pose(key, episode, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, out):
+    """Draw a pose uniform over the map; returns its free-region label (0: rejected)."""
+    h, w = obst.shape
+    x = ox + w * res * counter_uniform(key, STREAM_TASK, episode, 3 * draw)
+    y = oy + h * res * counter_uniform(key, STREAM_TASK, episode, 3 * draw + 1)
+    th = math.pi * (2.0 * counter_uniform(key, STREAM_TASK, episode, 3 * draw + 2) - 1.0)
+    cc = int(math.floor((x + centre_shift * math.cos(th) - ox) / res))
+    cr = int(math.floor((y + centre_shift * math.sin(th) - oy) / res))
+    if cc < 0 or cr < 0 or cc >= w or cr >= h or labels[cr, cc] == 0:
+        return 0
+    if _rect_hits_cells(x, y, th, obst, res, ox, oy, spawn_geom, corners):
+        return 0
+    out[0], out[1], out[2] = x, y, th
+    return labels[cr, cc]
+
+
+def task_args(active: np.ndarray, random_prob: float, min_distance: float, vehicle: Vehicle,
+              stack: MapStack) -> tuple:
+    """The arrays :func:`draw_task_nb` takes: the maps to draw from, the draw settings, the car's grown
+    footprint and the scenarios' own tasks."""
+    shift = (vehicle.front - vehicle.rear_overhang) / 2  # rear axle to footprint centre
+    return (np.asarray(active, dtype=np.int64), np.array([random_prob, min_distance, shift]),
+            spawn_geometry(vehicle), stack.tasks)
+
+
+@njit(cache=True)
+def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, corners):
+    """Draw a map and a task for robot ``i``'s current episode (see the module docstring; numba).
+
+    ``tasks`` is a :func:`task_args` tuple; ``corners`` a ``(4, 2)`` scratch array.
+    """
+    active, settings, spawn_geom, own = tasks
+    random_prob, min_distance, centre_shift = settings[0], settings[1], settings[2]
+    key, ep = keys[i], episodes[i]
+    m = active[min(int(counter_uniform(key, STREAM_TASK, ep, 0) * active.shape[0]), active.shape[0] - 1)]
+    out_map[i] = m
+    out_start[i, :] = own[m, :3]
+    out_goal[i, :] = own[m, 3:]
+    if counter_uniform(key, STREAM_TASK, ep, 1) >= random_prob:
+        return
+    obst, _, res, ox, oy, _, _ = map_grid_nb(maps, m)
+    labels = map_labels_nb(maps, m)
+    start = np.empty(3)
+    goal = np.empty(3)
+    label = 0
+    draw = 1  # draw indices 3 * draw .. 3 * draw + 2; draw 0 holds the two draws above
+    for _ in range(MAX_POSE_DRAWS):
+        label = _random_pose(key, ep, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, start)
+        draw += 1
+        if label != 0:
+            break
+    if label == 0:
+        return
+    for _ in range(MAX_POSE_DRAWS):
+        got = _random_pose(key, ep, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, goal)
+        draw += 1
+        if got == label and math.hypot(goal[0] - start[0], goal[1] - start[1]) >= min_distance:
+            out_start[i, :] = start
+            out_goal[i, :] = goal
+            return
+
+
+def spawn_geometry(vehicle: Vehicle) -> np.ndarray:
+    """Footprint ``(front, rear, half width)`` grown by the scenarios' safety margin, for random task draws."""
+    margin = SAFETY_FRACTION * vehicle.width
+    return np.array([vehicle.front + margin, vehicle.rear_overhang + margin, vehicle.width / 2 + margin])
+
+
+class SuccessCurriculum:
+    """Raise the difficulty when episodes succeed often enough.
+
+    Starts at ``levels[0]``; once the last ``window`` finished episodes succeeded at a rate of at least
+    ``promote_at``, moves to the next level and starts counting again.
+    """
+
+    def __init__(self, levels: Sequence[str] = DIFFICULTIES, window: int = 200, promote_at: float = 0.8):
+        unknown = [lvl for lvl in levels if lvl not in DIFFICULTIES]
+        if not levels or unknown:
+            raise InputError(f"curriculum levels must be some of {', '.join(DIFFICULTIES)}, got {list(levels)}")
+        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+            raise InputError(f"curriculum window must be a positive integer, got {window!r}")
+        if not 0 < promote_at <= 1:
+            raise InputError(f"curriculum promote_at must lie in (0, 1], got {promote_at}")
+        self.levels = tuple(levels)
+        self.window = window
+        self.promote_at = float(promote_at)
+        self.stage = 0
+        self._recent: deque[bool] = deque(maxlen=window)
+
+    @property
+    def level(self) -> str:
+        """The difficulty for episodes starting now."""
+        return self.levels[self.stage]
+
+    def update(self, successes: np.ndarray) -> str:
+        """Record finished episodes (True where one succeeded) and return the level for the next ones."""
+        self._recent.extend(bool(s) for s in np.asarray(successes).ravel())
+        full = len(self._recent) == self.window
+        if full and self.stage + 1 < len(self.levels) and np.mean(self._recent) >= self.promote_at:
+            self.stage += 1
+            self._recent.clear()
+        return self.level

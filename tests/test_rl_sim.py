@@ -1,0 +1,298 @@
+"""The array simulator: kinematics (eq. 1-2), actions, collisions, tasks, determinism, config and the benchmark."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drlplan.errors import InputError
+from drlplan.rl.config import SimConfig
+from drlplan.rl.sim import PARALLEL_MIN_ROBOTS, NavSim
+from drlplan.vehicle import bicycle_arc_nb
+from drlplan.rl.tasks import SuccessCurriculum, scenario_pool
+from drlplan.vehicle import bicycle_derivative, bicycle_step, get_vehicle
+from drlplan.world.collision import exact_collides_cells
+from drlplan.world.grid import OccupancyGrid
+from drlplan.world.scenarios import Scenario, make_scenario, validity_problem
+
+CAR = get_vehicle("default")
+
+
+def open_sim(n: int = 1, **overrides) -> NavSim:
+    """Robots on an empty walled 10 m x 10 m field."""
+    data = np.zeros((200, 200), dtype=np.int8)
+    data[:2, :] = data[-2:, :] = data[:, :2] = data[:, -2:] = 100
+    scenario = Scenario("field", OccupancyGrid(data, 0.05), (5.0, 5.0, 0.0), (8.0, 8.0, 0.0), CAR)
+    sim = NavSim(n, SimConfig(**overrides), scenarios=[scenario])
+    sim.seed(list(range(n)))
+    return sim
+
+
+# ----------------------------------------------------------------------------- kinematics
+def rk4(x, y, th, v, delta, dt, wheelbase, substeps=2000):
+    h = dt / substeps
+    s = np.array([x, y, th])
+    f = lambda s: np.array(bicycle_derivative(s[2], v, delta, wheelbase))  # noqa: E731
+    for _ in range(substeps):
+        k1 = f(s)
+        k2 = f(s + h / 2 * k1)
+        k3 = f(s + h / 2 * k2)
+        k4 = f(s + h * k3)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s
+
+
+def test_arc_step_integrates_eq1_exactly():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        x, y, th = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-math.pi, math.pi)
+        v, delta, dt = rng.uniform(-1, 1), rng.uniform(-0.5, 0.5), rng.uniform(0.05, 0.5)
+        got = np.array(bicycle_arc_nb(x, y, th, v, delta, dt, 0.32))
+        assert got == pytest.approx(rk4(x, y, th, v, delta, dt, 0.32), abs=1e-10)
+        assert got == pytest.approx(np.array(bicycle_step(x, y, th, v, delta, dt, 0.32)), abs=1e-13)
+    assert bicycle_arc_nb(1.0, 2.0, 0.5, 1.0, 0.0, 0.1, 0.32) == pytest.approx(
+        (1.0 + 0.1 * math.cos(0.5), 2.0 + 0.1 * math.sin(0.5), 0.5), abs=1e-15)
+
+
+def test_step_applies_eq2_to_the_scaled_action():
+    sim = open_sim(3, dt=0.2)
+    starts = [(5.0, 5.0, 0.1), (4.0, 6.0, -2.0), (6.0, 4.0, 3.0)]
+    sim.place([0, 1, 2], starts, [(8.0, 8.0, 0.0)] * 3, 0)
+    actions = np.array([[0.5, 0.3], [-1.0, -1.0], [1.0, 0.0]])
+    sim.step(actions)
+    speed = np.array([0.5 * CAR.max_speed, -CAR.max_reverse_speed, CAR.max_speed])
+    steer = np.array([0.3, -1.0, 0.0]) * CAR.max_steer
+    s = np.array(starts)
+    x, y, th = bicycle_step(s[:, 0], s[:, 1], s[:, 2], speed, steer, 0.2, CAR.wheelbase)
+    assert sim.pose[:, 0] == pytest.approx(x, abs=1e-13) and sim.pose[:, 1] == pytest.approx(y, abs=1e-13)
+    assert np.angle(np.exp(1j * (sim.pose[:, 2] - th))) == pytest.approx(0.0, abs=1e-13)
+    assert (np.abs(sim.pose[:, 2]) <= math.pi).all()
+    b = sim.config.beams
+    assert sim.obs[:, b + 3] == pytest.approx(speed / CAR.max_speed)
+    assert sim.obs[:, b + 4] == pytest.approx(steer / CAR.max_steer)
+
+
+def test_actions_are_clipped_and_forward_only_maps_the_full_range():
+    sim = open_sim(2)
+    sim.place([0, 1], [(5.0, 5.0, 0.0)] * 2, [(8.0, 8.0, 0.0)] * 2, 0)
+    sim.step(np.array([[7.0, -3.0], [1.0, -1.0]]))
+    assert np.array_equal(sim.pose[0], sim.pose[1])
+    fwd = open_sim(1, allow_reverse=False)
+    fwd.place([0], [(5.0, 5.0, 0.0)], [(8.0, 8.0, 0.0)], 0)
+    fwd.step(np.array([[-1.0, 0.0]]))
+    assert fwd.speed[0] == 0.0
+    fwd.step(np.array([[0.0, 0.0]]))
+    assert fwd.speed[0] == pytest.approx(CAR.max_speed / 2)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_actions_raise(bad):
+    sim = open_sim(2)
+    sim.reset()
+    pose = sim.pose.copy()
+    with pytest.raises(ValueError, match="finite.*robot.*1"):
+        sim.step(np.array([[0.1, 0.1], [bad, 0.0]]))
+    assert np.array_equal(sim.pose, pose)  # nothing moved
+    with pytest.raises(ValueError, match="shape"):
+        sim.step(np.zeros((3, 2)))
+
+
+def test_observation_layout():
+    sim = open_sim(1, beams=8, lidar_range=6.0, goal_distance_scale=2.0)
+    sim.place([0], [(5.0, 5.0, math.pi / 2)], [(4.0, 5.0, 0.0)], 0)  # goal 1 m to the robot's left
+    obs = sim.obs[0]
+    assert obs.dtype == np.float32 and obs.shape == (13,) == (sim.obs_dim,)
+    assert obs[8] == pytest.approx(0.5)  # 1 m / 2 m
+    assert (obs[9], obs[10]) == pytest.approx((1.0, 0.0), abs=1e-7)  # bearing +90 degrees
+    assert obs[1] == 1.0  # toward the far corner nothing is within range
+    assert obs[0] == pytest.approx((9.9 - 5.0 - sim.config.sensor_offset) / 6.0)  # beam 0 along the heading
+    assert obs[2] == pytest.approx((5.0 - 0.1) / 6.0)  # beam 2 points left (-x)
+    low, high = sim.obs_bounds()
+    assert (obs >= low).all() and (obs <= high).all()
+
+
+# ----------------------------------------------------------------------------- collision and goal
+def test_collision_flags_match_the_exact_footprint_test():
+    scenario = make_scenario("clutter", 4)
+    grid = scenario.grid
+    rng = np.random.default_rng(1)
+    x0, x1, y0, y1 = grid.extent
+    poses = np.column_stack([rng.uniform(x0, x1, 400), rng.uniform(y0, y1, 400), rng.uniform(-3.2, 3.2, 400)])
+    sim = NavSim(400, SimConfig(), scenarios=[scenario])
+    sim.seed(list(range(400)))
+    sim.place(np.arange(400), poses, np.tile(scenario.goal, (400, 1)), 0)
+    expected = exact_collides_cells(grid, CAR, poses)
+    assert np.array_equal(sim.collided, expected)
+    assert 0.2 < expected.mean() < 0.8
+
+
+def test_goal_is_reached_within_the_radius():
+    sim = open_sim(2, goal_radius=0.5)
+    sim.place([0, 1], [(5.0, 5.0, 0.0)] * 2, [(5.55, 5.0, 0.0), (5.65, 5.0, 0.0)], 0)
+    out = sim.step(np.array([[0.5, 0.0], [0.5, 0.0]]))  # 0.05 m forward
+    assert out.terminated.tolist() == [True, False] and sim.reached.tolist() == [True, False]
+
+
+def test_restarting_robots_start_a_new_episode_instead_of_moving():
+    sim = open_sim(2)
+    sim.reset()
+    sim.step(np.ones((2, 2)))
+    out = sim.step(np.ones((2, 2)), restart=np.array([False, True]))
+    assert sim.steps.tolist() == [2, 0] and sim.episode.tolist() == [0, 1]
+    assert sim.pose[1].tolist() == list(sim.start[1]) and sim.speed[1] == 0.0
+    assert out.reward[1] == 0.0 and not out.terminated[1] and not out.truncated[1]
+
+
+# ----------------------------------------------------------------------------- tasks
+def test_pool_cycles_scenarios_and_seeds():
+    cfg = SimConfig(tasks=("open", "pocket"), map_pool_size=5, map_seed=10, difficulty="easy")
+    pool = scenario_pool(cfg.tasks, cfg.difficulty, cfg.car, cfg.map_pool_size, cfg.map_seed)
+    assert [(s.name, s.seed) for s in pool] == [("open", 10), ("pocket", 10), ("open", 11), ("pocket", 11),
+                                               ("open", 12)]
+    assert NavSim(2, cfg).maps is NavSim(3, cfg).maps  # the packed pool is shared
+
+
+def test_random_tasks_are_valid_problems_and_scenario_tasks_are_the_scenarios():
+    cfg = SimConfig(tasks=("clutter", "maze", "parking"), map_pool_size=3, random_task_prob=0.7,
+                    task_min_distance=1.5)
+    sim = NavSim(64, cfg)
+    sim.seed(list(range(64)))
+    random_seen = 0
+    for _ in range(3):
+        sim.reset()
+        for i in range(64):
+            scenario = sim.maps.scenarios[sim.map_index[i]]
+            start, goal = tuple(sim.start[i]), tuple(sim.goal[i])
+            if (start, goal) == (scenario.start, scenario.goal):
+                continue
+            random_seen += 1
+            assert validity_problem(scenario.grid, CAR, start, goal) is None
+            assert math.dist(start[:2], goal[:2]) >= 1.5
+        assert not sim.collided.any()
+    assert 0.5 < random_seen / (3 * 64) < 0.8
+
+
+def test_robots_are_independent_of_the_batch_and_deterministic():
+    cfg = SimConfig(tasks=("clutter", "open"), map_pool_size=4, lidar_noise_std=0.02, lidar_dropout=0.05,
+                    max_steps=40)
+    n = PARALLEL_MIN_ROBOTS + 4  # the batch runs on the parallel kernel, the single robots on the serial one
+    seeds = [100 + 7 * i for i in range(n)]
+    batch = NavSim(n, cfg)
+    batch.seed(seeds)
+    singles = [NavSim(1, cfg) for _ in range(n)]
+    for s, seed in zip(singles, seeds):
+        s.seed([seed])
+        s.reset()
+    batch.reset()
+    rng = np.random.default_rng(3)
+    for _ in range(120):
+        actions = rng.uniform(-1, 1, (n, 2))
+        out = batch.step(actions)
+        for i, s in enumerate(singles):
+            one = s.step(actions[i:i + 1])
+            assert np.array_equal(one.obs[0], out.obs[i]) and one.reward[0] == out.reward[i]
+            assert (one.terminated[0], one.truncated[0]) == (out.terminated[i], out.truncated[i])
+            if one.terminated[0] or one.truncated[0]:
+                s.reset()
+        done = np.flatnonzero(out.terminated | out.truncated)
+        if done.size:
+            batch.reset(done)
+            assert all(np.array_equal(batch.obs[i], singles[i].obs[0]) for i in done)
+    assert batch.episode.min() >= 2  # several episodes, so task draws were compared too
+
+
+def test_other_seeds_draw_other_tasks():
+    a, b = NavSim(8), NavSim(8)
+    a.seed(list(range(8)))
+    b.seed(list(range(1, 9)))
+    a.reset()
+    b.reset()
+    assert not np.array_equal(a.start, b.start)
+    assert np.array_equal(a.start[1:], b.start[:-1])  # a robot's draws depend on its own seed only
+
+
+def test_same_seed_same_tasks():
+    a, b = NavSim(8), NavSim(8)
+    a.seed(list(range(8)))
+    b.seed(list(range(8)))
+    for _ in range(3):
+        assert np.array_equal(a.reset(), b.reset())
+        assert np.array_equal(a.goal, b.goal) and np.array_equal(a.map_index, b.map_index)
+
+
+def test_set_difficulty_switches_the_pool_for_new_episodes():
+    cfg = SimConfig(tasks=("maze",), map_pool_size=2)
+    sim = NavSim(4, cfg)
+    sim.seed([0, 1, 2, 3])
+    sim.reset()
+    medium = sim.map_index[2:].copy()
+    sim.set_difficulty("hard")
+    sim.reset([0, 1])
+    hard = scenario_pool(("maze",), "hard", CAR, 2, 0)
+    assert all(sim.maps.scenarios[m] in hard for m in sim.map_index[:2])
+    assert np.array_equal(sim.map_index[2:], medium)  # running episodes keep their maps
+    assert sim.maps.scenarios[medium[0]].grid is scenario_pool(("maze",), "medium", CAR, 2, 0)[medium[0]].grid
+    with pytest.raises(InputError, match="difficulty"):
+        sim.set_difficulty("insane")
+    with pytest.raises(InputError, match="own scenarios"):
+        open_sim().set_difficulty("easy")
+
+
+def test_success_curriculum_promotes_and_drives_the_simulator():
+    c = SuccessCurriculum(window=4, promote_at=0.75)
+    assert c.level == "easy"
+    assert c.update(np.array([True, True, False])) == "easy"  # window not full yet
+    assert c.update(np.array([True])) == "medium"
+    assert c.update(np.array([False, False, True, True])) == "medium"
+    assert c.update(np.array([True, True, True, True])) == "hard"
+    assert c.update(np.ones(10, dtype=bool)) == "hard"
+    with pytest.raises(InputError):
+        SuccessCurriculum(levels=("easy", "extreme"))
+    sim = NavSim(2, SimConfig(tasks=("open",), map_pool_size=1, goal_radius=50.0),
+                 curriculum=SuccessCurriculum(window=2, promote_at=1.0))
+    assert sim.difficulty == "easy"
+    sim.reset()
+    sim.step(np.zeros((2, 2)))  # both succeed at once (the goal radius covers the map)
+    assert sim.difficulty == "medium"
+
+
+# ----------------------------------------------------------------------------- config
+@pytest.mark.parametrize("field, value, message", [
+    ("beams", 0, "beams"), ("dt", -0.1, "dt"), ("lidar_range", math.nan, "lidar_range"),
+    ("lidar_dropout", 1.5, "lidar_dropout"), ("difficulty", "extreme", "difficulty"),
+    ("tasks", ["open", "volcano"], "tasks.*volcano"), ("vehicle", "tank", "vehicle"),
+    ("max_steps", 2.5, "max_steps"), ("allow_reverse", "yes", "allow_reverse"), ("reward", 3, "reward")])
+def test_invalid_config_values_name_the_field(field, value, message):
+    with pytest.raises(InputError, match=message):
+        SimConfig.from_dict({field: value})
+
+
+def test_unknown_config_fields_are_refused():
+    with pytest.raises(InputError, match="unknown field.*beam[^s]"):
+        SimConfig.from_dict({"beam": 12})
+    with pytest.raises(InputError, match="unknown field.*colour"):
+        SimConfig.resolve(None, colour="red")
+
+
+def test_config_round_trip_and_overrides():
+    cfg = SimConfig.resolve({"beams": 12, "tasks": ["maze"]}, lidar_range=25.0)
+    assert (cfg.beams, cfg.tasks, cfg.lidar_range) == (12, ("maze",), 25.0)
+    assert SimConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    assert SimConfig(tasks="pocket").tasks == ("pocket",)
+    assert SimConfig().sensor_offset == pytest.approx((CAR.front - CAR.rear_overhang) / 2)
+
+
+# ----------------------------------------------------------------------------- benchmark
+def test_bench_sim_writes_results(tmp_path):
+    from drlplan.bench.sim import main
+
+    assert main(["--out", str(tmp_path), "--sizes", "1", "4", "--seconds", "0.02", "--lidar-poses", "2"]) == 0
+    result = json.loads((tmp_path / "sim.json").read_text())
+    assert [r["n"] for r in result["rows"]] == [1, 4]
+    assert all(r["array"] > 0 and r["sync"] > 0 for r in result["rows"])
+    assert result["lidar"]["max_error_cells"] < 1e-6 and result["lidar"]["rays"] == 24 * 2 * 36
+    table = (tmp_path / "sim.md").read_text()
+    assert "| N | array sim" in table and "SyncVectorEnv" in table
