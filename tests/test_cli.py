@@ -82,8 +82,8 @@ def test_bad_resolution_is_rejected():
 
 
 def test_plan_success_writes_the_documented_json(tmp_path):
-    out, png = tmp_path / "plan.json", tmp_path / "plan.png"
-    res = run("plan", "--map", "builtin:pocket:1", "--out", out, "--plot", png)
+    out, png, csv = tmp_path / "plan.json", tmp_path / "plan.png", tmp_path / "path.csv"
+    res = run("plan", "--map", "builtin:pocket:1", "--out", out, "--plot", png, "--csv", csv)
     assert res.returncode == 0, res.stderr
     doc = json.loads(out.read_text())
     assert doc["status"] == "success" and doc["planner"] == "two-way"
@@ -96,6 +96,7 @@ def test_plan_success_writes_the_documented_json(tmp_path):
     assert {"expansions", "time_s"} <= set(doc["stats"])
     assert doc["candidates"] and all("score" in c and "length" in c for c in doc["candidates"])
     assert png.stat().st_size > 1000
+    assert np.allclose(np.loadtxt(csv, delimiter=",", skiprows=1), path, atol=1e-6)
 
 
 def _closed_room_map(tmp_path):

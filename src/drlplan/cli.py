@@ -136,8 +136,13 @@ def cmd_plan(args) -> int:
                            resolution=args.resolution)
     result = plan_problem(problem, args.planner, _planner_params(args), Path(args.out),
                           Path(args.plot) if args.plot else None)
+    written = [args.out] + ([args.plot] if args.plot else [])
+    if args.csv and result.path is not None:
+        from drlplan.io.plan_file import write_path_csv
+
+        written.append(str(write_path_csv(result.path, args.csv)))
     print(_summary_line(result))
-    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    print("wrote " + ", ".join(map(str, written)))
     return 0 if result.success else 1
 
 
@@ -217,6 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--resolution", type=_positive_float, default=None, help="for maps that carry none")
     plan.add_argument("--out", required=True, help="output plan.json")
     plan.add_argument("--plot", default=None, help="output picture (PNG)")
+    plan.add_argument("--csv", default=None, help="output poses as CSV (x,y,theta,direction)")
     plan.set_defaults(func=cmd_plan)
 
     sim = verbs.add_parser("sim", help="drive the lidar simulator with a policy and write a GIF")

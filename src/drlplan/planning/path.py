@@ -92,11 +92,6 @@ def sample_spacing(resolution: float) -> float:
     return min(0.1, resolution) * (1.0 - 1e-9)
 
 
-def tree_poses(nodes: np.ndarray, count: int) -> np.ndarray:
-    """The poses ``(count, 3)`` of a tree's nodes (for pictures)."""
-    return np.asarray(nodes[:count, :3]).copy()
-
-
 def heading_change(path: np.ndarray) -> np.ndarray:
     """Absolute heading change between consecutive rows (radians)."""
     d = np.diff(path[:, 2])

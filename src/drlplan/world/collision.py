@@ -59,10 +59,6 @@ class FootprintChecker:
         """Boolean per pose: True if the footprint (possibly) hits an obstacle or leaves the map."""
         return _fast_collides(_as_poses(poses), self.arrays, self.scalars, self.exact_fallback)
 
-    def is_free(self, poses) -> bool:
-        """True if no pose collides."""
-        return not bool(self.collides(poses).any())
-
     def clearance(self, poses) -> np.ndarray:
         """A lower bound (metres) on each footprint's distance to the nearest obstacle, from the discs."""
         p = _as_poses(poses)

@@ -83,12 +83,6 @@ def rectangle_corners(x, y, theta, front, rear, half_width, out):
         out[k, 1] = y + s * lx[k] + c * ly[k]
 
 
-def polygon_bounds(polygons: list[np.ndarray]) -> np.ndarray:
-    """Axis-aligned bounds ``(m, 4)`` = xmin, ymin, xmax, ymax of each polygon."""
-    return np.array([[p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()] for p in polygons],
-                    dtype=np.float64).reshape(-1, 4)
-
-
 def pack_polygons(polygons: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Concatenate polygons into one ``(V, 2)`` vertex array and an ``(m + 1,)`` offsets array for kernels."""
     offsets = np.zeros(len(polygons) + 1, dtype=np.int64)
