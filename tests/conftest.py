@@ -25,3 +25,12 @@ def shared_data() -> Path:
     if not SHARED.is_dir():
         pytest.skip("the full data set (../shared/data) is not present")
     return SHARED
+
+
+@pytest.fixture(scope="session")
+def ob():
+    """OMPL's base module (the reference for the curve tests); skips where ompl is not installed."""
+    pytest.importorskip("ompl")
+    from ompl import base
+
+    return base

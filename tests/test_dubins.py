@@ -17,20 +17,12 @@ from drlplan.geometry import (
     dubins_solve_nb,
     reeds_shepp_lengths,
     sample_segments_nb,
-    wrap_angle,
 )
 
-PI = math.pi
+from curve_support import PI, ompl_lengths, pose_error, random_pairs
+
 RADII = (1.0, 2.5, 0.6)
 WORDS = {"L+S+L+", "R+S+R+", "R+S+L+", "L+S+R+", "R+L+R+", "L+R+L+"}
-
-
-def random_pairs(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Start and goal poses with positions in [-10, 10]^2 and headings in [-pi, pi)."""
-    def poses():
-        return np.column_stack([rng.uniform(-10, 10, (n, 2)), rng.uniform(-PI, PI, n)])
-
-    return poses(), poses()
 
 
 def degenerate_pairs(rng: np.random.Generator, n: int, tiny: bool = True):
@@ -57,32 +49,6 @@ def degenerate_pairs(rng: np.random.Generator, n: int, tiny: bool = True):
     m = kind == 4
     goals[m] = np.column_stack([x - side * s, y + side * c, th + rng.choice([0.0, PI, PI / 2], n)])[m]
     return starts, goals
-
-
-@pytest.fixture(scope="module")
-def ob():
-    pytest.importorskip("ompl")
-    from ompl import base
-
-    return base
-
-
-def ompl_lengths(space, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    a, b = space.allocState(), space.allocState()
-    out = np.empty(len(starts))
-    for i, (s, g) in enumerate(zip(starts.tolist(), goals.tolist())):
-        a.setX(s[0])
-        a.setY(s[1])
-        a.setYaw(s[2])
-        b.setX(g[0])
-        b.setY(g[1])
-        b.setYaw(g[2])
-        out[i] = space.distance(a, b)
-    return out
-
-
-def pose_error(pose, goal) -> tuple[float, float]:
-    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]), abs(wrap_angle(pose[2] - goal[2]))
 
 
 def check_against_ompl(ob, starts, goals, radius):

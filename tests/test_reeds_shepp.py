@@ -16,20 +16,12 @@ from drlplan.geometry import (
     rs_length_nb,
     rs_solve_nb,
     sample_segments_nb,
-    wrap_angle,
 )
 from drlplan.geometry.reeds_shepp import _best
 
-PI = math.pi
+from curve_support import PI, ompl_lengths, pose_error, random_pairs
+
 RADII = (1.0, 2.5, 0.6)
-
-
-def random_pairs(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Start and goal poses with positions in [-10, 10]^2 and headings in [-pi, pi)."""
-    def poses():
-        return np.column_stack([rng.uniform(-10, 10, (n, 2)), rng.uniform(-PI, PI, n)])
-
-    return poses(), poses()
 
 
 def degenerate_pairs(rng: np.random.Generator, n: int, lateral=(1e-6, 0.1, 1.0, 2.0, 4.0)):
@@ -57,32 +49,6 @@ def degenerate_pairs(rng: np.random.Generator, n: int, lateral=(1e-6, 0.1, 1.0, 
     m = kind == 5
     goals[m, 2] = -th[m]
     return starts, goals
-
-
-@pytest.fixture(scope="module")
-def ob():
-    pytest.importorskip("ompl")
-    from ompl import base
-
-    return base
-
-
-def ompl_lengths(space, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    a, b = space.allocState(), space.allocState()
-    out = np.empty(len(starts))
-    for i, (s, g) in enumerate(zip(starts.tolist(), goals.tolist())):
-        a.setX(s[0])
-        a.setY(s[1])
-        a.setYaw(s[2])
-        b.setX(g[0])
-        b.setY(g[1])
-        b.setYaw(g[2])
-        out[i] = space.distance(a, b)
-    return out
-
-
-def pose_error(pose, goal) -> tuple[float, float]:
-    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]), abs(wrap_angle(pose[2] - goal[2]))
 
 
 def check_against_ompl(ob, starts, goals, radius):
