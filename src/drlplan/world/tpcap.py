@@ -56,8 +56,9 @@ class ParkingCase:
         if not (math.isfinite(resolution) and resolution > 0):
             raise InputError(f"{self.name}: resolution must be positive, got {resolution}")
         xmin, xmax, ymin, ymax = self.bounds(margin)
-        ox = math.floor(xmin / resolution) * resolution
-        oy = math.floor(ymin / resolution) * resolution
+        # Rounded so that the origin reads as the multiple of the resolution it is (no 1e-15 tails).
+        ox = round(math.floor(xmin / resolution) * resolution, 9)
+        oy = round(math.floor(ymin / resolution) * resolution, 9)
         width = int(math.ceil((xmax - ox) / resolution))
         height = int(math.ceil((ymax - oy) / resolution))
         verts, offsets = pack_polygons(self.polygons)
