@@ -37,6 +37,7 @@ from drlplan.world.grid import OccupancyGrid
 
 CHUNK = 256  # expansions per call into the compiled core between clock checks
 HEURISTIC_CACHE = 4  # obstacle heuristics kept per planner (one per goal), for replanning
+MAX_ROUNDS = 20  # times the search resumes after all its candidates failed certification
 
 
 _WARM = False
@@ -78,7 +79,9 @@ class HybridAStar:
     two_way = False
 
     def __init__(self, grid: OccupancyGrid, vehicle, params: PlannerParams | None = None, **overrides):
-        params = (params or PlannerParams()).with_overrides(**overrides) if overrides else (params or PlannerParams())
+        params = params or PlannerParams()
+        if overrides:
+            params = params.with_overrides(**overrides)
         if not self.two_way:
             params = params.with_overrides(max_candidates=1)
         radius = params.minimum_turning_radius or vehicle.min_turning_radius
@@ -128,7 +131,7 @@ class HybridAStar:
             found.extend(self._collect(state, start, goal))
             rounds += 1
             # Candidates that failed certification do not end the search while limits remain.
-            if any(c.certified for c in found) or status != core.DONE or timed_out or rounds > 20:
+            if any(c.certified for c in found) or status != core.DONE or timed_out or rounds >= MAX_ROUNDS:
                 break
             state["gc"][core.G_CANDIDATES] = 0
             status = core.RUNNING
