@@ -273,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"drlplan: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output was piped into e.g. `head`, which has closed it
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
