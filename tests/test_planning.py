@@ -262,3 +262,10 @@ def test_dubins_search_never_reverses():
     grid = box_grid()
     result = TwoWayHybridAStar(grid, CAR, motion_model_for_search="DUBIN").plan((1.0, 1.0, 0.0), (6.0, 4.0, 0.0))
     assert result.success and np.all(result.path[:, 3] > 0)
+
+
+@pytest.mark.parametrize("name, compressed", [("pocket", True), ("parking", True), ("open", False),
+                                              ("clutter", False)])
+def test_compressed_goal_detection(name, compressed):
+    scn = make_scenario(name, 3)
+    assert TwoWayHybridAStar(scn.grid, scn.vehicle).goal_is_compressed(scn.goal) is compressed

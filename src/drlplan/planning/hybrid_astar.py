@@ -27,7 +27,7 @@ from drlplan.planning import search as core
 from drlplan.planning.certify import certify
 from drlplan.planning.heuristics import ObstacleHeuristic
 from drlplan.planning.metrics import path_metrics, quality_score
-from drlplan.planning.motion import build_motion_table
+from drlplan.planning.motion import arc_offset, build_motion_table
 from drlplan.planning.params import PlannerParams
 from drlplan.planning.path import extract_path_nb, sample_spacing
 from drlplan.planning.smoothing import smooth_path
@@ -154,6 +154,22 @@ class HybridAStar:
                              f"overlaps an obstacle or leaves the map")
         return (x, y, math.remainder(th, 2 * math.pi))
 
+    def goal_is_compressed(self, goal) -> bool:
+        """The paper's "locally compressed" goal: at least half of the car-length moves that lead into the goal
+        (hard left, straight, hard right; forward and, for Reeds-Shepp, reverse) collide on the way."""
+        length = self.vehicle.length
+        steps = np.linspace(0.0, 1.0, max(2, math.ceil(length / self.check_step)) + 1)[1:]
+        blocked, moves = 0, 0
+        for direction in ((1.0, -1.0) if self.params.allow_reverse else (1.0,)):
+            for kappa in (-1.0 / self.radius, 0.0, 1.0 / self.radius):
+                # poses that reach the goal by this move: the move driven backward in time from the goal
+                dx, dy, dth = arc_offset(kappa, -direction * length * steps).T
+                c, s = math.cos(goal[2]), math.sin(goal[2])
+                poses = np.column_stack([goal[0] + c * dx - s * dy, goal[1] + s * dx + c * dy, goal[2] + dth])
+                blocked += bool(self.checker.collides(poses).any())
+                moves += 1
+        return 2 * blocked >= moves
+
     # ------------------------------------------------------------------ state
     def _centre(self, pose) -> tuple[float, float]:
         return (pose[0] + self.centre_offset * math.cos(pose[2]), pose[1] + self.centre_offset * math.sin(pose[2]))
@@ -195,7 +211,9 @@ class HybridAStar:
         pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
         pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
         pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
-        pr[core.P_HOFF], pr[core.P_SHARE] = self.centre_offset, p.goal_tree_share
+        pr[core.P_HOFF] = self.centre_offset
+        pr[core.P_SHARE] = p.goal_tree_share if p.goal_tree_share is not None else (
+            p.compressed_goal_share if self.goal_is_compressed(goal) else p.open_goal_share)
         state["pr"] = pr
         state["cand"] = np.zeros((p.max_candidates, core.CANDIDATE_FIELDS))
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)

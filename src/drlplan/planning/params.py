@@ -68,7 +68,11 @@ class PlannerParams:
     candidate_expansion_factor: float = 1.5  # ... or after this many times the first solution's expansions
     bridge_radius: float | None = None  # m; other-tree nodes this close are bridge partners; None: 4 radii
     bridge_tries: int = 3  # nearest partners tried per expansion
-    goal_tree_share: float = 0.15  # fraction of expansions given to the goal tree (after a short probe)
+    # Fraction of expansions given to the goal tree after a short probe; None: decided per problem, high when
+    # the goal is locally compressed (most car-length moves out of it collide), low otherwise.
+    goal_tree_share: float | None = None
+    compressed_goal_share: float = 0.5  # the automatic share at a compressed goal ...
+    open_goal_share: float = 0.05  # ... and elsewhere
     # --- candidate quality score: length + w_rev*reverse + w_cusp*cusps + w_curv*mean|k|*R ... ---
     score_reverse_weight: float = 1.0  # per metre driven backwards (on top of its length)
     score_cusp_weight: float | None = None  # per cusp; None: the turning radius
@@ -111,9 +115,12 @@ def validate(p: PlannerParams) -> None:
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise _bad(name, f"must be an integer >= {low}", value)
-    if isinstance(p.goal_tree_share, bool) or not isinstance(p.goal_tree_share, (int, float)) \
-            or not 0.0 <= p.goal_tree_share <= 1.0:
-        raise _bad("goal_tree_share", "must lie in [0, 1]", p.goal_tree_share)
+    for name in ("goal_tree_share", "compressed_goal_share", "open_goal_share"):
+        value = getattr(p, name)
+        if value is None and name == "goal_tree_share":
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+            raise _bad(name, "must lie in [0, 1]", value)
     at_least_one = ("reverse_penalty", "non_straight_penalty", "candidate_expansion_factor")
     non_negative = ("change_penalty", "cost_penalty", "analytic_expansion_ratio", "tolerance", "yaw_tolerance",
                     "score_reverse_weight", "score_curvature_weight", "score_clearance_weight")
