@@ -1,0 +1,53 @@
+"""Rebuild the Benchmarks section of README.md from benchmarks/results/*.md (run after `make bench`)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+START, END = "<!-- benchmarks:start -->", "<!-- benchmarks:end -->"
+
+SECTIONS = [
+    ("geometry.md", "**Geometry** — `drlplan bench geometry`: Reeds-Shepp / Dubins lengths for 100,000 random "
+                    "pairs against OMPL's C++ called per pair from Python, in the same run."),
+    ("maps.md", "**Maps** — `drlplan bench maps --data DATA`: loading and distance field (target: warehouse "
+                "< 0.5 s)."),
+    ("planners_pocket.md", "**Narrow pocket, the paper's Table 1** — `drlplan bench planners --suite pocket`: 20 "
+                           "seeded pocket scenarios plus open and clutter ones. The paper reports 3152 vs 845 "
+                           "expansions (3.7x) and 45 vs 12 ms (3.75x) on a Jetson Nano."),
+    ("planners_pythonrobotics.md", "**PythonRobotics demo** — `drlplan bench planners --suite pythonrobotics` "
+                                   "(searched on 1 m cells of a 0.25 m map; PythonRobotics itself searches 2 m "
+                                   "cells). OMPL's planners get 0.1 s each with the same footprint check, called "
+                                   "from Python."),
+    ("planners_tpcap.md", "**TPCAP parking** — `drlplan bench planners --suite tpcap --data DATA`: the 20 cases, "
+                          "certified against the exact polygons."),
+    ("planners_nav2.md", "**Nav2 benchmark maps** — `drlplan bench planners --suite nav2 --data DATA`: 100 seeded "
+                         "valid start/goal pairs (random headings) per map, the default robot, planned on the maps "
+                         "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
+    ("sim.md", "**Simulator** — `drlplan bench sim`: env-steps/s of the array simulator against Gymnasium's "
+               "`SyncVectorEnv` over N copies of `drlplan/Nav-v0` (which itself runs on the same compiled "
+               "kernel), and lidar ranges against a brute-force ray/square reference."),
+]
+
+
+def table(name: str) -> str:
+    text = (RESULTS / name).read_text().strip()
+    text = re.sub(r"^Command: `[^`]*`\n\n", "", text)
+    if "Per case:" in text:
+        summary, cases = text.split("Per case:")
+        text = f"{summary.strip()}\n\n<details><summary>per case</summary>\n\n{cases.strip()}\n\n</details>"
+    return text
+
+
+def main() -> None:
+    readme = (ROOT / "README.md").read_text()
+    body = "\n\n".join(f"{intro}\n\n{table(name)}" for name, intro in SECTIONS if (RESULTS / name).exists())
+    head, rest = readme.split(START)
+    _, tail = rest.split(END)
+    (ROOT / "README.md").write_text(f"{head}{START}\n{body}\n{END}{tail}")
+
+
+if __name__ == "__main__":
+    main()
