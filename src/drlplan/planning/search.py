@@ -254,6 +254,55 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
 
 
 @njit(cache=True)
+def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand, ctypes,
+            clens, gc):
+    """Try bridges from node i of tree t to the other tree's most promising recent nodes nearby."""
+    ox, oy, _, _, _, _, bsize, bw, bh = grid
+    x, y, th, g = nodes[t, i, NX], nodes[t, i, NY], nodes[t, i, NTH], nodes[t, i, NG]
+    best_cost = np.inf
+    for k in range(int(gc[G_CANDIDATES])):
+        best_cost = min(best_cost, cand[k, C_COST])
+    o = 1 - t
+    bx = int(math.floor((x - ox) / bsize))
+    by = int(math.floor((y - oy) / bsize))
+    tries = int(pr[P_TRIES])
+    best_j = np.full(tries, -1, dtype=np.int64)
+    best_d = np.full(tries, np.inf)
+    for yy in range(max(by - 1, 0), min(by + 2, bh)):
+        for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
+            b = yy * bw + xx
+            for s in range(min(bcount[o, b], BUCKET_SLOTS)):
+                j = buckets[o, b, s]
+                if j == 0:
+                    continue  # the root is the analytic expansion's business
+                # A partner is close when the gap plus the heading mismatch (a misaligned bridge
+                # needs turns or cusps) is within the bridge radius; partners are ranked by that
+                # plus their cost to their root, a cheap estimate of the joined path's cost.
+                d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) \
+                    + radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th))
+                if d > pr[P_BRIDGE_R]:
+                    continue
+                d += nodes[o, j, NG]
+                if g + d >= best_cost:
+                    continue
+                # keep the nearest few (insertion into a tiny sorted list)
+                k = tries - 1
+                if d >= best_d[k]:
+                    continue
+                while k > 0 and best_d[k - 1] > d:
+                    best_d[k] = best_d[k - 1]
+                    best_j[k] = best_j[k - 1]
+                    k -= 1
+                best_d[k] = d
+                best_j[k] = j
+    for k in range(tries):
+        if best_j[k] < 0:
+            break
+        _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, cand,
+                  ctypes, clens, gc)
+
+
+@njit(cache=True)
 def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets, bcount, field, res2d, coll, cf,
                prim_curv, prim_dir, prim_offs, prim_len, grid, start, goal, radius, reverse, two_way, pr,
                cand, ctypes, clens, chunk):
@@ -271,7 +320,6 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                 return DONE
         elif gc[G_EXPANSIONS] >= max_iter:
             return ITERATION_LIMIT
-        # Pick the tree: alternate in the two-way search, skipping an empty one.
         # Pick the tree: after the probe, the goal tree gets its share of the expansions.
         t = 0
         if two_way and tc[0, T_EXPANDED] >= pr[P_PROBE]:
@@ -300,49 +348,9 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             tc[t, T_SINCE_SHOT] = 0
             _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, cand, ctypes,
                       clens, gc)
-        # Bridges to the other tree's most promising recent nodes.
         if two_way:
-            best_cost = np.inf
-            for k in range(int(gc[G_CANDIDATES])):
-                best_cost = min(best_cost, cand[k, C_COST])
-            o = 1 - t
-            bx = int(math.floor((x - ox) / bsize))
-            by = int(math.floor((y - oy) / bsize))
-            tries = int(pr[P_TRIES])
-            best_j = np.full(tries, -1, dtype=np.int64)
-            best_d = np.full(tries, np.inf)
-            for yy in range(max(by - 1, 0), min(by + 2, bh)):
-                for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
-                    b = yy * bw + xx
-                    for s in range(min(bcount[o, b], BUCKET_SLOTS)):
-                        j = buckets[o, b, s]
-                        if j == 0:
-                            continue  # the root is the analytic expansion's business
-                        # A partner is close when the gap plus the heading mismatch (a misaligned bridge
-                        # needs turns or cusps) is within the bridge radius; partners are ranked by that
-                        # plus their cost to their root, a cheap estimate of the joined path's cost.
-                        d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) \
-                            + radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th))
-                        if d > pr[P_BRIDGE_R]:
-                            continue
-                        d += nodes[o, j, NG]
-                        if g + d >= best_cost:
-                            continue
-                        # keep the nearest few (insertion into a tiny sorted list)
-                        k = tries - 1
-                        if d >= best_d[k]:
-                            continue
-                        while k > 0 and best_d[k - 1] > d:
-                            best_d[k] = best_d[k - 1]
-                            best_j[k] = best_j[k - 1]
-                            k -= 1
-                        best_d[k] = d
-                        best_j[k] = j
-            for k in range(tries):
-                if best_j[k] < 0:
-                    break
-                _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, cand,
-                          ctypes, clens, gc)
+            _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand,
+                    ctypes, clens, gc)
         # Successors.
         p_in = int(node[NPRIM])
         has_prev = p_in >= 0
