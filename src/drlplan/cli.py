@@ -176,7 +176,7 @@ def cmd_demo(args) -> int:
 
 
 BENCHES = {"planners": "drlplan.bench.planners", "sim": "drlplan.bench.sim", "geometry": "drlplan.bench.geometry",
-           "maps": "drlplan.bench.maps"}
+           "maps": "drlplan.bench.maps", "sac-pendulum": "drlplan.bench.sac_pendulum", "train": "drlplan.bench.train"}
 
 
 def cmd_bench(args) -> int:
@@ -229,10 +229,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--task", default="open", help="built-in scenario name")
     sim.add_argument("--difficulty", default="medium", choices=("easy", "medium", "hard"))
     sim.add_argument("--seed", type=int, default=0)
-    sim.add_argument("--policy", default="straight", help="random or straight")
+    sim.add_argument("--policy", default="default",
+                     help="default (the shipped trained policy), random, straight, or a policy .npz file")
     sim.add_argument("--episodes", type=int, default=1)
     sim.add_argument("--gif", required=True, help="output GIF")
     sim.set_defaults(func=cmd_sim)
+
+    from drlplan.rl.train_cli import add_eval_parser, add_train_parser
+
+    add_train_parser(verbs)
+    add_eval_parser(verbs)
 
     bench = verbs.add_parser("bench", help="run a benchmark (planners, sim, geometry, maps); see NAME --help")
     bench.add_argument("name", choices=tuple(BENCHES))

@@ -3,8 +3,8 @@ write them as a GIF (map, lidar rays, car footprint, goal, trail).
 
 Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from the scenario's own start to its
 own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
-the lidar sees an obstacle ahead) or, from Python, any callable mapping an observation to an action. Trained
-policy files are not read yet.
+the lidar sees an obstacle ahead), ``default`` (the shipped trained policy), a policy file written by
+``drlplan train``, or, from Python, any callable mapping an observation to an action.
 """
 
 from __future__ import annotations
@@ -49,15 +49,21 @@ def straight_policy(config: SimConfig) -> Policy:
 
 
 def make_policy(policy: str | Policy, config: SimConfig, seed: int) -> Policy:
-    """A policy callable from a name (``random``, ``straight``) or a callable given as is."""
+    """A policy callable from a name (``default`` — the shipped trained policy —, ``random``, ``straight``), a
+    policy file (``.npz`` written by ``drlplan train``) or a callable given as is."""
+    from drlplan.rl.policy_file import load_default_policy, load_policy
+
     if callable(policy):
         return policy
+    if policy == "default":
+        return load_default_policy()
     if policy == "random":
         return random_policy(seed)
     if policy == "straight":
         return straight_policy(config)
-    raise InputError(f"unknown policy {policy!r}; use one of {', '.join(POLICIES)} "
-                     "(trained-policy files are not supported yet) or pass a callable from Python")
+    if str(policy).endswith(".npz") or Path(policy).exists():
+        return load_policy(policy)
+    raise InputError(f"unknown policy {policy!r}; use default, {', '.join(POLICIES)} or a policy .npz file")
 
 
 def run_sim(task: str, seed: int, policy: str | Policy, gif: str | Path | None, episodes: int = 1, *,

@@ -1,0 +1,26 @@
+# PSAC on the default navigation task: SimConfig's defaults (all six built-in scenario kinds, medium
+# difficulty, a pool of 24 maps, half the tasks random start/goal pairs). Used to train the shipped policy:
+#   drlplan train --config configs/default_task.yaml --run-dir runs/default_task
+total_steps: 3000000
+max_minutes: 20
+seed: 0
+torch_threads: 1
+numba_threads: 1
+sim: {}
+num_envs: 32
+parallel: true
+bidirectional: true
+policy_sync_every: 50
+replay_ratio: 0.25
+batch_size: 256
+buffer_size: 500000
+learning_starts: 10000
+learning_rate: 0.0005
+gamma: 0.99
+tau: 0.005
+n_step: 3
+hidden: [128, 128]
+eval_every: 50000
+eval_episodes: 200
+checkpoint_every: 50000
+log_every: 5000

@@ -1,0 +1,152 @@
+"""The replay buffer: n-step transitions from a batch of environments, with timeouts kept apart from ends.
+
+Each stored transition is ``(obs, action, reward, next_obs, discount)``. For n-step returns the reward is
+``sum_k gamma^k r_{t+k}`` over the ``m <= n`` steps until the window or the episode ends, ``next_obs`` the
+observation after those steps and ``discount`` the factor of the bootstrap value in the target::
+
+    target = reward + discount * V(next_obs),   discount = gamma^m on a window end or a truncation (timeout),
+                                                discount = 0      on a termination (collision, goal).
+
+so the learner bootstraps through timeouts but not through terminations.
+
+**Autoreset.** With Gymnasium's next-step autoreset (the default, and :class:`~drlplan.rl.vector_env.
+NavVectorEnv`'s), the step after env ``i`` ended only restarts it: its "transition" joins the last observation
+of the finished episode to the first of the next one and must not be learned. The buffer remembers which
+envs ended on the previous :meth:`ReplayBuffer.add` and drops their next row (``next_step_autoreset=False``
+for envs that restart at once, e.g. a single ``gymnasium.Env`` reset by hand).
+
+The buffer is a ring of torch tensors (sampling needs no conversion); :meth:`add` and :meth:`sample` take a
+lock, so one thread may collect while another learns.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+
+class Batch(NamedTuple):
+    """Sampled transitions, one row each (see the module docstring)."""
+
+    obs: torch.Tensor  # (B, obs_dim)
+    actions: torch.Tensor  # (B, act_dim), in [-1, 1]
+    rewards: torch.Tensor  # (B,) n-step discounted rewards
+    next_obs: torch.Tensor  # (B, obs_dim)
+    discounts: torch.Tensor  # (B,) gamma^m, or 0 after a termination
+
+
+class ReplayBuffer:
+    """A ring of ``capacity`` n-step transitions fed by ``num_envs`` environments stepped together."""
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, num_envs: int = 1, *, n_step: int = 1,
+                 gamma: float = 0.99, next_step_autoreset: bool = True):
+        if capacity < 1 or num_envs < 1 or n_step < 1:
+            raise ValueError("capacity, num_envs and n_step must be positive")
+        self.capacity, self.obs_dim, self.act_dim, self.num_envs = int(capacity), obs_dim, act_dim, num_envs
+        self.n_step, self.gamma, self.next_step_autoreset = int(n_step), float(gamma), next_step_autoreset
+        self.obs = torch.zeros(self.capacity, obs_dim)
+        self.actions = torch.zeros(self.capacity, act_dim)
+        self.rewards = torch.zeros(self.capacity)
+        self.next_obs = torch.zeros(self.capacity, obs_dim)
+        self.discounts = torch.zeros(self.capacity)
+        self.pos = 0  # next row to write
+        self.size = 0
+        self.added = 0  # transitions stored since the start
+        n = self.n_step
+        # Per-env window of the last (at most n) steps not yet stored, oldest first.
+        self._w_obs = np.zeros((num_envs, n, obs_dim), dtype=np.float32)
+        self._w_act = np.zeros((num_envs, n, act_dim), dtype=np.float32)
+        self._w_rew = np.zeros((num_envs, n))
+        self._w_len = np.zeros(num_envs, dtype=np.int64)
+        self._restarting = np.zeros(num_envs, dtype=bool)
+        k = np.arange(n)
+        # _suffix[j, k] = gamma^(k - j) for k >= j: row j of w_rew @ _suffix.T is the return from slot j on.
+        self._suffix = np.where(k[None, :] >= k[:, None], self.gamma ** (k[None, :] - k[:, None]), 0.0)
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray,
+            terminated: np.ndarray, truncated: np.ndarray) -> None:
+        """Record one step of every env: ``(num_envs, ...)`` arrays as a vector env returns them, ``actions``
+        in ``[-1, 1]``. Autoreset rows are dropped; finished n-step windows are stored."""
+        obs, next_obs = np.asarray(obs, np.float32), np.asarray(next_obs, np.float32)
+        terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
+        valid = ~self._restarting if self.next_step_autoreset else np.ones(self.num_envs, dtype=bool)
+        ended = terminated | truncated
+        self._restarting = ended.copy()
+        env = np.flatnonzero(valid)
+        slot = self._w_len[env]
+        self._w_obs[env, slot] = obs[env]
+        self._w_act[env, slot] = np.asarray(actions, np.float32)[env]
+        self._w_rew[env, slot] = np.asarray(rewards, np.float64)[env]
+        self._w_len[env] += 1
+
+        full = np.flatnonzero(valid & ~ended & (self._w_len == self.n_step))
+        done = np.flatnonzero(valid & ended)
+        # A full window stores its oldest step with an n-step return and slides on by one.
+        rows = [(self._w_obs[full, 0], self._w_act[full, 0], self._w_rew[full] @ self._suffix[0],
+                 next_obs[full], np.full(full.size, self.gamma ** self.n_step))]
+        # An ended episode stores every step of its window, each with the return to the end.
+        if done.size:
+            lengths = self._w_len[done]
+            env_of, j = np.nonzero(np.arange(self.n_step)[None, :] < lengths[:, None])
+            returns = (self._w_rew[done] @ self._suffix.T)[env_of, j]
+            bootstrap = np.where(terminated[done][env_of], 0.0, self.gamma ** (lengths[env_of] - j))
+            rows.append((self._w_obs[done][env_of, j], self._w_act[done][env_of, j], returns,
+                         next_obs[done][env_of], bootstrap))
+        self._store(*(np.concatenate(parts) for parts in zip(*rows)))
+        for w in (self._w_obs, self._w_act, self._w_rew):
+            w[full] = np.roll(w[full], -1, axis=1)
+        self._w_len[full] -= 1
+        self._w_len[done] = 0
+        self._w_rew[done] = 0.0
+
+    def _store(self, obs, actions, rewards, next_obs, discounts) -> None:
+        m = obs.shape[0]
+        if m == 0:
+            return
+        rows = torch.from_numpy((self.pos + np.arange(m)) % self.capacity)
+        with self._lock:
+            self.obs[rows] = torch.from_numpy(obs)
+            self.actions[rows] = torch.from_numpy(actions)
+            self.rewards[rows] = torch.from_numpy(rewards.astype(np.float32))
+            self.next_obs[rows] = torch.from_numpy(next_obs)
+            self.discounts[rows] = torch.from_numpy(discounts.astype(np.float32))
+            self.pos = (self.pos + m) % self.capacity
+            self.size = min(self.size + m, self.capacity)
+            self.added += m
+
+    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> Batch:
+        """``batch_size`` transitions drawn uniformly with replacement."""
+        with self._lock:
+            idx = torch.randint(0, self.size, (batch_size,), generator=generator)
+            return Batch(self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx],
+                         self.discounts[idx])
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to restore the buffer (stored rows and the pending windows)."""
+        with self._lock:
+            n = self.size
+            return {"capacity": self.capacity, "n_step": self.n_step, "gamma": self.gamma, "pos": self.pos,
+                    "size": n, "added": self.added, "obs": self.obs[:n].clone(),
+                    "actions": self.actions[:n].clone(), "rewards": self.rewards[:n].clone(),
+                    "next_obs": self.next_obs[:n].clone(), "discounts": self.discounts[:n].clone(),
+                    "windows": (self._w_obs.copy(), self._w_act.copy(), self._w_rew.copy(), self._w_len.copy(),
+                                self._restarting.copy())}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` (the capacity, n and gamma must match)."""
+        if (state["capacity"], state["n_step"], state["gamma"]) != (self.capacity, self.n_step, self.gamma):
+            raise ValueError("replay buffer state has another capacity, n_step or gamma")
+        n = state["size"]
+        with self._lock:
+            for name in ("obs", "actions", "rewards", "next_obs", "discounts"):
+                getattr(self, name)[:n] = state[name]
+            self.pos, self.size, self.added = state["pos"], n, state["added"]
+            self._w_obs, self._w_act, self._w_rew, self._w_len, self._restarting = (
+                w.copy() for w in state["windows"])

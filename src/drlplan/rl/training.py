@@ -1,0 +1,279 @@
+"""The training driver behind ``drlplan train``: PSAC/SAC on the navigation task, with a progress bar,
+TensorBoard scalars, periodic evaluation, atomic checkpoints, resume and a training curve.
+
+The run folder holds::
+
+    config.yaml          the resolved TrainConfig (simulator section in full)
+    run.json             seed, package versions, thread settings, the command line
+    checkpoint.pt        the latest checkpoint (model, optimiser, counters, history; replay buffer if asked)
+    tb/ or scalars.csv   scalars: charts/episodic_return, charts/success_rate, charts/SPS, charts/policy_lag,
+                         losses/qf1_loss, losses/alpha, ..., eval/success_rate, ... (CSV without tensorboard)
+    policy.npz           the final actor as a policy file (drlplan.rl.policy_file)
+    training_curve.png   evaluation and training success against env steps and wall-clock time
+    summary.json         the final evaluation and timings
+
+``resume=True`` continues from ``checkpoint.pt`` with the config saved in the folder, after any interruption
+(checkpoints are replaced atomically, so a ``kill -9`` leaves the previous one). The robots' episodes in
+progress are not saved: the resumed run starts fresh episodes from new seeds; without ``save_buffer`` the
+replay buffer restarts empty and learning pauses until ``learning_starts`` new steps are in.
+"""
+
+from __future__ import annotations
+
+import csv
+import platform
+import sys
+import time
+from collections import deque
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+import torch
+
+from drlplan.errors import InputError
+from drlplan.io.plan_file import write_json_atomic
+from drlplan.rl.checkpoint import load_checkpoint, save_checkpoint
+from drlplan.rl.evaluate import evaluate
+from drlplan.rl.policy_file import save_policy
+from drlplan.rl.psac import PSAC
+from drlplan.rl.train_config import TrainConfig
+
+#: Finished training episodes over which the progress bar's success rate is taken.
+SUCCESS_WINDOW = 200
+#: Fields a resumed run may change (the rest would not match the checkpoint).
+RESUMABLE_FIELDS = ("total_steps", "max_minutes", "eval_every", "eval_episodes", "checkpoint_every", "log_every",
+                    "save_buffer")
+#: Env seeds of a resumed run: seed + RESUME_SEED_STRIDE * (number of resumes).
+RESUME_SEED_STRIDE = 1_000_003
+
+
+class ScalarLog:
+    """Scalars to TensorBoard (``tb/``) when ``tensorboard`` is installed, else to ``scalars.csv``."""
+
+    def __init__(self, run_dir: Path):
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:
+            SummaryWriter = None
+        self.writer = SummaryWriter(str(run_dir / "tb")) if SummaryWriter is not None else None
+        self.csv_path = None if self.writer is not None else run_dir / "scalars.csv"
+
+    def write(self, step: int, scalars: dict[str, float]) -> None:
+        if self.writer is not None:
+            for name, value in scalars.items():
+                self.writer.add_scalar(name, value, step)
+            self.writer.flush()
+            return
+        new = not self.csv_path.exists()
+        with self.csv_path.open("a", newline="") as fh:
+            out = csv.writer(fh)
+            if new:
+                out.writerow(["step", "name", "value"])
+            out.writerows([step, name, value] for name, value in scalars.items())
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def package_versions() -> dict[str, str]:
+    """Python and the versions of the packages a run depends on."""
+    out = {"python": platform.python_version(), "machine": platform.machine()}
+    for name in ("drlplan", "torch", "numpy", "numba", "gymnasium"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def batch_policy(actor) -> Any:
+    """The deterministic action of a torch actor for a batch of observations (numpy in, numpy out)."""
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return actor.act(torch.from_numpy(np.asarray(obs, np.float32)), deterministic=True).numpy()
+    return act
+
+
+def save_curve(history: list[dict], path: Path, title: str) -> Path:
+    """Evaluation success (and training success) against env steps, with wall-clock minutes on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    train = [h for h in history if "charts/success_rate" in h]
+    evals = [h for h in history if "eval/success_rate" in h]
+    if train:
+        ax.plot([h["step"] for h in train], [100 * h["charts/success_rate"] for h in train], color="0.6",
+                label="training episodes (last 200)")
+    if evals:
+        ax.plot([h["step"] for h in evals], [100 * h["eval/success_rate"] for h in evals], "o-", color="C0",
+                label="evaluation (held-out seeds)")
+        for h in evals[-1:]:
+            ax.annotate(f"{100 * h['eval/success_rate']:.1f}% at {h['wall_s'] / 60:.1f} min",
+                        (h["step"], 100 * h["eval/success_rate"]), textcoords="offset points", xytext=(-60, 8))
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = False,
+          resume_overrides: Sequence[str] = (), progress: bool = True, argv: list[str] | None = None) -> dict[str, Any]:
+    """Train a run in ``run_dir``; returns the summary also written to ``summary.json``.
+
+    ``resume``: continue the run with its saved config (``config`` unused), changing only the fields of
+    :data:`RESUMABLE_FIELDS` given as ``key=value`` in ``resume_overrides``.
+    """
+    run_dir = Path(run_dir)
+    ckpt_path = run_dir / "checkpoint.pt"
+    state = None
+    if resume:
+        state = load_checkpoint(ckpt_path, required=("actor", "history", "elapsed_s", "resumes"))
+        changed = sorted({item.partition("=")[0].strip() for item in resume_overrides} - set(RESUMABLE_FIELDS))
+        if changed:
+            raise InputError(f"--resume cannot change {', '.join(changed)}; it may change "
+                             f"{', '.join(RESUMABLE_FIELDS)}")
+        config = TrainConfig.load(run_dir / "config.yaml", resume_overrides)
+    elif ckpt_path.exists():
+        raise InputError(f"run dir {run_dir} already holds a run (checkpoint.pt): use --resume or another --run-dir")
+    torch.set_num_threads(config.torch_threads)
+    numba.set_num_threads(min(config.numba_threads, numba.config.NUMBA_NUM_THREADS))
+    torch.set_flush_denormal(True)  # denormal floats slow CPU matrix products
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resumes = 0 if state is None else state["resumes"] + 1
+    if state is None:
+        config.save(run_dir / "config.yaml")
+        write_json_atomic({"seed": config.seed, "versions": package_versions(),
+                           "torch_threads": torch.get_num_threads(), "numba_threads": numba.get_num_threads(),
+                           "command": argv if argv is not None else sys.argv}, run_dir / "run.json")
+    algo = PSAC(config.sim_config(), num_envs=config.num_envs, parallel=config.parallel,
+                bidirectional=config.bidirectional, policy_sync_every=config.policy_sync_every, seed=config.seed,
+                env_seed=config.seed + RESUME_SEED_STRIDE * resumes, **config.sac_kwargs())
+    history: list[dict] = []
+    elapsed0 = 0.0
+    if state is not None:
+        algo.load_state_dict(state)
+        history, elapsed0 = state["history"], state["elapsed_s"]
+    log = ScalarLog(run_dir)
+    sim_cfg = config.sim_config()
+    t0 = time.perf_counter()
+    wall = lambda: elapsed0 + time.perf_counter() - t0
+    cap_s = None if config.max_minutes is None else 60.0 * config.max_minutes
+    out_of_time = lambda: cap_s is not None and wall() >= cap_s
+    recent: deque[float] = deque(maxlen=SUCCESS_WINDOW)
+    latest: dict[str, torch.Tensor] = {}
+    evals: list[tuple[int, dict]] = []  # (env steps, evaluation) of this session
+    last_eval = history[-1]["eval/success_rate"] if history and "eval/success_rate" in history[-1] else None
+
+    def on_update(losses: dict[str, torch.Tensor]) -> None:
+        latest.update(losses)
+
+    def checkpoint() -> None:
+        ck = algo.state_dict(include_buffer=config.save_buffer)
+        ck.update(history=history, elapsed_s=wall(), resumes=resumes, config=config.to_dict())
+        save_checkpoint(ck, ckpt_path)
+
+    def run_eval() -> dict:
+        result = evaluate(batch_policy(algo.sac.actor), sim_cfg, config.eval_episodes, config.seed)
+        scalars = {f"eval/{k}": result[k] for k in ("success_rate", "collision_rate", "timeout_rate")}
+        log.write(algo.env_steps, scalars)
+        history.append({"step": algo.env_steps, "wall_s": wall(), **scalars})
+        evals.append((algo.env_steps, result))
+        return result
+
+    bar = _progress(progress, config.total_steps, algo.env_steps)
+    next_log = (algo.env_steps // config.log_every + 1) * config.log_every
+    next_eval = (algo.env_steps // config.eval_every + 1) * config.eval_every
+    next_ckpt = (algo.env_steps // config.checkpoint_every + 1) * config.checkpoint_every
+    window_t, window_steps = time.perf_counter(), algo.env_steps
+    try:
+        while algo.env_steps < config.total_steps and not out_of_time():
+            algo.run(min(next_log, next_eval, next_ckpt, config.total_steps), on_update, out_of_time)
+            steps = algo.env_steps
+            if steps >= next_log or steps >= config.total_steps or out_of_time():
+                next_log += config.log_every
+                episodes = algo.collector.drain()
+                recent.extend(e["success"] for e in episodes)
+                now = time.perf_counter()
+                scalars = {k: float(v) for k, v in latest.items()}
+                scalars["charts/SPS"] = (steps - window_steps) / max(now - window_t, 1e-9)
+                scalars["charts/policy_lag"] = algo.take_lag()
+                if episodes:
+                    scalars["charts/episodic_return"] = float(np.mean([e["return"] for e in episodes]))
+                    scalars["charts/episodic_length"] = float(np.mean([e["length"] for e in episodes]))
+                if recent:
+                    scalars["charts/success_rate"] = float(np.mean(recent))
+                window_t, window_steps = now, steps
+                log.write(steps, scalars)
+                history.append({"step": steps, "wall_s": wall(), **{k: scalars[k] for k in (
+                    "charts/SPS", "charts/success_rate", "charts/policy_lag") if k in scalars}})
+                bar.update(steps, scalars["charts/SPS"], scalars.get("charts/success_rate"), last_eval)
+            if steps >= next_eval:
+                next_eval += config.eval_every
+                last_eval = run_eval()["success_rate"]
+            if steps >= next_ckpt:
+                next_ckpt += config.checkpoint_every
+                checkpoint()
+        if not evals or evals[-1][0] != algo.env_steps:
+            run_eval()
+        final = evals[-1][1]
+        checkpoint()
+    finally:
+        bar.close()
+        log.close()
+    save_policy(algo.sac.actor, run_dir / "policy.npz", action_low=algo.sac.action_low,
+                action_high=algo.sac.action_high, sim=sim_cfg.to_dict(),
+                info={"env_steps": algo.env_steps, "updates": algo.sac.num_updates, "seed": config.seed,
+                      "wall_s": wall(), "eval": {k: final[k] for k in ("episodes", "success_rate")}})
+    save_curve(history, run_dir / "training_curve.png",
+               f"{'PSAC' if config.parallel or config.bidirectional else 'SAC'}: {algo.env_steps:,} steps, "
+               f"{wall() / 60:.1f} min")
+    summary = {"run_dir": str(run_dir), "env_steps": algo.env_steps, "updates": algo.sac.num_updates,
+               "wall_s": wall(), "resumes": resumes, "final_eval": final,
+               "minutes_to_90pct": next((h["wall_s"] / 60 for h in history
+                                         if h.get("eval/success_rate", 0.0) >= 0.9), None)}
+    write_json_atomic(summary, run_dir / "summary.json")
+    return summary
+
+
+class _Bar:
+    """The rich progress bar (or nothing)."""
+
+    def __init__(self, progress, task):
+        self.progress, self.task = progress, task
+
+    def update(self, steps: int, sps: float, success: float | None, eval_success: float | None) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, completed=steps, sps=f"{sps:,.0f}",
+                                 success="-" if success is None else f"{100 * success:.0f}%",
+                                 eval="-" if eval_success is None else f"{100 * eval_success:.0f}%")
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+
+def _progress(enabled: bool, total: int, done: int) -> _Bar:
+    if not enabled:
+        return _Bar(None, None)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    progress = Progress(TextColumn("train"), BarColumn(), MofNCompleteColumn(),
+                        TextColumn("{task.fields[sps]} steps/s"), TextColumn("success {task.fields[success]}"),
+                        TextColumn("eval {task.fields[eval]}"), TimeElapsedColumn())
+    progress.start()
+    task = progress.add_task("train", total=total, completed=done, sps="-", success="-", eval="-")
+    return _Bar(progress, task)

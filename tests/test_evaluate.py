@@ -1,0 +1,103 @@
+"""Evaluation: Wilson intervals, the straight-segment test, outcome bookkeeping, the policy file and the
+``eval`` verb."""
+
+from __future__ import annotations
+
+import json
+
+import numba
+import numpy as np
+import pytest
+import torch
+
+from drlplan.errors import InputError
+from drlplan.rl.config import SimConfig
+from drlplan.rl.evaluate import evaluate, straight_blocked, wilson_interval
+from drlplan.rl.networks import Actor
+from drlplan.rl.policy_file import load_policy, save_policy
+from drlplan.rl.sim import NavSim
+from drlplan.rl.train_cli import main as cli
+from drlplan.vehicle import get_vehicle
+from drlplan.world.grid import OccupancyGrid
+from drlplan.world.scenarios import Scenario
+
+torch.set_num_threads(1)
+numba.set_num_threads(1)
+
+SMALL = {"tasks": ["open"], "difficulty": "easy", "map_pool_size": 2, "max_steps": 30}
+
+
+@pytest.mark.parametrize("k, n, low, high", [(0, 10, 0.0, 0.2775), (5, 10, 0.2366, 0.7634),
+                                             (10, 10, 0.7225, 1.0), (950, 1000, 0.9347, 0.9619)])
+def test_wilson_interval_published_values(k, n, low, high):
+    lo, hi = wilson_interval(k, n)
+    assert (round(lo, 4), round(hi, 4)) == (low, high)
+
+
+def test_straight_blocked_sees_a_wall_between_start_and_goal():
+    data = np.zeros((40, 40), dtype=np.int8)
+    data[5:35, 20] = 100  # a wall across the middle, open at top and bottom
+    grid = OccupancyGrid(data, 0.1)
+    sim = NavSim(2, scenarios=[Scenario("wall", grid, (1.0, 2.0, 0.0), (3.0, 2.0, 0.0), get_vehicle("default"))])
+    sim.place([0, 1], [[1.0, 2.0, 0.0], [1.0, 0.2, 0.0]], [[3.0, 2.0, 0.0], [3.0, 0.2, 0.0]], 0)
+    assert straight_blocked(sim).tolist() == [True, False]
+
+
+def test_outcomes_by_construction():
+    # a goal radius larger than the map: every episode succeeds on its first step
+    s = evaluate(lambda obs: np.zeros((len(obs), 2)), SimConfig(**SMALL, goal_radius=100.0), episodes=20)
+    assert (s["success_rate"], s["collision_rate"], s["timeout_rate"]) == (1.0, 0.0, 0.0)
+    assert s["mean_time_to_goal"] == pytest.approx(0.1) and s["mean_path_length"] == 0.0
+    # standing still never arrives: every episode times out
+    s = evaluate(lambda obs: np.zeros((len(obs), 2)), SimConfig(**SMALL), episodes=20)
+    assert (s["episodes"], s["timeout_rate"], s["success_ci95"][0]) == (20, 1.0, 0.0)
+    assert s["mean_path_length"] is None and s["straight_blocked_rate"] == 0.0
+
+
+def test_same_seed_same_result_and_rates_add_up():
+    rng_policy = lambda obs: np.tanh(obs[:, -4:-2] * 3.0)  # deterministic in the observation
+    a = evaluate(rng_policy, SimConfig(**SMALL), episodes=30, seed=4)
+    b = evaluate(rng_policy, SimConfig(**SMALL), episodes=30, seed=4)
+    assert a == b
+    assert a["success_rate"] + a["collision_rate"] + a["timeout_rate"] == pytest.approx(1.0)
+    lo, hi = a["success_ci95"]
+    assert lo <= a["success_rate"] <= hi
+
+
+def test_default_task_is_not_trivial():
+    """On the default task the straight start-goal segment is blocked in at least half of the episodes."""
+    sim = NavSim(400, SimConfig())
+    sim.seed(list(range(400)))
+    sim.reset()
+    assert straight_blocked(sim).mean() >= 0.5
+
+
+def test_policy_file_matches_the_torch_actor_without_torch_at_load(tmp_path):
+    actor = Actor(41, 2, (8, 4))
+    path = save_policy(actor, tmp_path / "p.npz", action_low=[-1, -1], action_high=[1, 1], sim=SMALL)
+    policy = load_policy(path)
+    obs = np.random.default_rng(0).random((5, 41)).astype(np.float32)
+    with torch.no_grad():
+        expected = actor.act(torch.from_numpy(obs), deterministic=True).numpy()
+    np.testing.assert_allclose(policy(obs), expected, atol=1e-6)
+    assert policy(obs[0]).shape == (2,) and policy.sim_config == SMALL
+
+
+def test_bad_policy_files_are_one_line_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"garbage")
+    for path, message in ((bad, "not a readable policy file"), (tmp_path / "none.npz", "no such file")):
+        with pytest.raises(InputError, match=message):
+            load_policy(path)
+        assert cli(["eval", "--policy", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1
+
+
+def test_eval_verb_prints_the_json_fields(tmp_path, capsys):
+    path = save_policy(Actor(41, 2, (8,)), tmp_path / "p.npz", action_low=[-1, -1], action_high=[1, 1],
+                       sim=SMALL)
+    assert cli(["eval", "--policy", str(path), "--episodes", "12", "--seed", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["episodes"] == 12 and len(out["success_ci95"]) == 2
+    assert {"success_rate", "collision_rate", "timeout_rate"} <= set(out)

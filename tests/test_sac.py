@@ -1,0 +1,136 @@
+"""SAC: the loss pieces against values computed by hand on tiny tensors, and the update's bookkeeping."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from drlplan.errors import InputError
+from drlplan.rl.buffers import Batch
+from drlplan.rl.networks import tanh_gaussian_log_prob
+from drlplan.rl.sac import SAC, actor_loss, alpha_loss, critic_losses, soft_q_target
+
+torch.set_num_threads(1)
+
+R = torch.tensor([1.0, 2.0])
+DISC = torch.tensor([0.99, 0.0])  # the second transition ended by a termination
+NEXT_Q = torch.tensor([[3.0, 4.0], [5.0, 1.0]])  # (2 critics, 2 samples): min is [3, 1]
+LOGP = torch.tensor([0.5, -1.0])
+
+
+def test_soft_q_target_by_hand():
+    # 1 + 0.99 * (min(3, 5) - 0.2 * 0.5) = 3.871; a termination keeps only the reward
+    assert soft_q_target(R, DISC, NEXT_Q, LOGP, 0.2).tolist() == pytest.approx([3.871, 2.0])
+
+
+def test_critic_losses_by_hand():
+    q = torch.tensor([[1.0, 2.0], [3.0, 0.0]])
+    # qf1: ((1-2)^2 + 0^2) / 2 = 0.5; qf2: ((3-2)^2 + (0-2)^2) / 2 = 2.5
+    assert critic_losses(q, torch.tensor([2.0, 2.0])).tolist() == [0.5, 2.5]
+
+
+def test_actor_loss_by_hand():
+    # mean(0.2 * 0.5 - 3, 0.2 * -1 - 1) = mean(-2.9, -1.2)
+    assert actor_loss(LOGP, NEXT_Q, 0.2).item() == pytest.approx(-2.05)
+
+
+def test_alpha_loss_and_its_gradient_by_hand():
+    log_alpha = torch.tensor(math.log(0.2), requires_grad=True)
+    loss = alpha_loss(log_alpha, LOGP, target_entropy=-1.0)
+    # -(log 0.2 * mean(0.5 - 1, -1 - 1)) = -(-1.6094379 * -1.25)
+    assert loss.item() == pytest.approx(-2.0117974)
+    loss.backward()
+    # entropy 0.25 is above the target -1: the gradient 1.25 > 0 makes descent lower alpha
+    assert log_alpha.grad.item() == pytest.approx(1.25)
+
+
+def test_tanh_gaussian_log_prob_by_hand():
+    u = torch.tensor([[0.0, 1.0]])
+    mean = torch.tensor([[0.0, 0.5]])
+    log_std = torch.tensor([[0.0, math.log(0.5)]])
+    # dim 0: N(0; 0, 1) = -0.9189385, tanh'(0) = 1; dim 1: z = 1: -0.5 + log 2 - 0.9189385 = -0.7257913,
+    # minus log(1 - tanh(1)^2) = log(0.4199743) = -0.8675613
+    assert tanh_gaussian_log_prob(u, mean, log_std).item() == pytest.approx(-0.9189385 - 0.7257913 + 0.8675613)
+    # saturated tanh stays finite
+    assert torch.isfinite(tanh_gaussian_log_prob(torch.tensor([[40.0]]), torch.zeros(1, 1), torch.zeros(1, 1)))
+
+
+def pendulum_model(**kwargs) -> SAC:
+    return SAC(gym.make("Pendulum-v1"), hidden=(16, 16), buffer_size=500, batch_size=8, learning_starts=10,
+               seed=0, **kwargs)
+
+
+def random_batch(model: SAC, n: int = 8) -> Batch:
+    g = torch.Generator().manual_seed(1)
+    return Batch(torch.randn(n, model.obs_dim, generator=g), torch.rand(n, model.act_dim, generator=g) * 2 - 1,
+                 torch.randn(n, generator=g), torch.randn(n, model.obs_dim, generator=g),
+                 torch.tensor([0.99, 0.0] * (n // 2)))
+
+
+def test_update_critic_gradient_is_the_critic_loss_alone_and_targets_move_by_tau():
+    model = pendulum_model()
+    batch = random_batch(model)
+    before = pendulum_model()
+    before.load_state_dict(model.state_dict())
+    torch.manual_seed(5)
+    model.update(batch)
+    # Recompute the critic loss alone on the copy with the same noise: the actor loss must add nothing.
+    torch.manual_seed(5)
+    alpha = before.log_alpha.detach().exp()
+    with torch.no_grad():
+        a2, logp2 = before.actor.sample(batch.next_obs)
+        target = soft_q_target(batch.rewards, batch.discounts, before.critic_target(batch.next_obs, a2), logp2,
+                               alpha)
+    critic_losses(before.critic(batch.obs, batch.actions), target).sum().backward()
+    for p, q in zip(model.critic.parameters(), before.critic.parameters()):
+        torch.testing.assert_close(p.grad, q.grad)
+    for t_new, t_old, c_new in zip(model.critic_target.parameters(), before.critic_target.parameters(),
+                                   model.critic.parameters()):
+        torch.testing.assert_close(t_new, t_old + model.tau * (c_new - t_old))
+    assert model.log_alpha.item() != before.log_alpha.item() and model.num_updates == 1
+
+
+def test_fixed_temperature_is_not_learned():
+    model = pendulum_model(ent_coef=0.1)
+    model.update(random_batch(model))
+    assert model.log_alpha.item() == pytest.approx(math.log(0.1)) and not model.log_alpha.requires_grad
+
+
+def test_predict_scales_to_the_action_bounds():
+    model = pendulum_model()
+    obs = np.zeros((5, 3), np.float32)
+    action, state = model.predict(obs)
+    assert state is None and action.shape == (5, 1) and np.all(np.abs(action) <= 2.0)
+    mean = model.actor.act(torch.zeros(1, 3), deterministic=True).item()
+    assert model.predict(obs[0])[0] == pytest.approx([2.0 * mean])
+
+
+def test_learn_save_load_round_trip(tmp_path):
+    model = pendulum_model()
+    model.learn(60)
+    assert model.num_timesteps == 60 and model.num_updates == 51 and len(model.buffer) == 60
+    path = model.save(tmp_path / "sac.pt", include_buffer=True)
+    loaded = SAC.load(path, gym.make("Pendulum-v1"))
+    obs = np.random.default_rng(0).normal(size=(4, 3)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], model.predict(obs)[0])
+    assert loaded.num_updates == 51 and len(loaded.buffer) == 60
+    batch = random_batch(model)
+    torch.manual_seed(3)
+    a = model.update(batch)
+    torch.manual_seed(3)
+    b = loaded.update(batch)
+    assert {k: v.item() for k, v in a.items()} == {k: v.item() for k, v in b.items()}
+
+
+def test_load_missing_or_corrupt_checkpoint_is_one_line_input_error(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        SAC.load(tmp_path / "nope.pt", gym.make("Pendulum-v1"))
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="not a readable checkpoint") as err:
+        SAC.load(bad, gym.make("Pendulum-v1"))
+    assert "\n" not in str(err.value)

@@ -1,0 +1,173 @@
+"""Training: config loading and overrides, checkpoints (atomic, round trip, bad files), PSAC's task reversal,
+resume after ``kill -9`` of a training subprocess, and a short smoke training whose success rises."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from drlplan.errors import InputError
+from drlplan.rl.checkpoint import load_checkpoint, save_checkpoint
+from drlplan.rl.config import SimConfig
+from drlplan.rl.psac import PSAC
+from drlplan.rl.train_cli import main as train_cli
+from drlplan.rl.train_config import TrainConfig
+
+torch.set_num_threads(1)
+numba.set_num_threads(1)
+
+EASY = Path(__file__).resolve().parents[1] / "configs" / "easy_open.yaml"
+SMALL = {"tasks": ["open"], "difficulty": "easy", "map_pool_size": 2, "max_steps": 50}
+
+
+def test_config_yaml_and_overrides_with_type_conversion(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("num_envs: 8\nsim: {difficulty: easy}\n")
+    cfg = TrainConfig.load(path, ["batch_size=64", "parallel=false", "hidden=[32, 16]", "max_minutes=2.5",
+                                  "sim.beams=12", "target_entropy=null"])
+    assert (cfg.num_envs, cfg.batch_size, cfg.parallel, cfg.hidden, cfg.max_minutes) == (8, 64, False, (32, 16), 2.5)
+    assert cfg.sim_config().beams == 12 and cfg.sim_config().difficulty == "easy"
+    saved = cfg.save(tmp_path / "resolved.yaml")
+    assert TrainConfig.load(saved) == TrainConfig.from_dict({**cfg.to_dict()})
+
+
+@pytest.mark.parametrize("overrides, match", [(["bacth_size=3"], "unknown key bacth_size"),
+                                              (["sim.beam=3"], "unknown key sim.beam"),
+                                              (["batch_size=many"], "batch_size must be an integer"),
+                                              (["gamma"], "key=value")])
+def test_bad_overrides_name_the_key(overrides, match):
+    with pytest.raises(InputError, match=match):
+        TrainConfig.load(None, overrides)
+
+
+def test_unknown_yaml_key_is_named(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("learning_rat: 0.1\n")
+    with pytest.raises(InputError, match="unknown key.*learning_rat"):
+        TrainConfig.load(path)
+
+
+def test_checkpoint_is_atomic_and_bad_files_are_one_line_errors(tmp_path):
+    path = tmp_path / "ck.pt"
+    save_checkpoint({"a": torch.arange(3)}, path)
+    assert load_checkpoint(path, required=("a",))["a"].tolist() == [0, 1, 2]
+    assert [p.name for p in tmp_path.iterdir()] == ["ck.pt"]  # no temporary file left behind
+    with pytest.raises(InputError, match="missing b"):
+        load_checkpoint(path, required=("b",))
+    path.write_bytes(path.read_bytes()[:40])  # truncated
+    with pytest.raises(InputError, match="not a readable checkpoint"):
+        load_checkpoint(path)
+    with pytest.raises(InputError, match="no such file"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_psac_state_round_trip_continues_identically():
+    kwargs = {"num_envs": 4, "parallel": False, "bidirectional": False, "seed": 3, "hidden": (16, 16),
+              "batch_size": 16, "learning_starts": 40, "buffer_size": 1000}
+    a = PSAC(SimConfig(**SMALL), **kwargs)
+    a.run(80)
+    b = PSAC(SimConfig(**SMALL), **kwargs)
+    b.load_state_dict(a.state_dict(include_buffer=True))
+    assert (b.env_steps, b.sac.num_updates, len(b.sac.buffer)) == (a.env_steps, a.sac.num_updates,
+                                                                     len(a.sac.buffer))
+    torch.manual_seed(0)
+    la = a.sac.train(1)
+    torch.manual_seed(0)
+    lb = b.sac.train(1)
+    assert la["losses/qf1_loss"].item() == lb["losses/qf1_loss"].item()
+
+
+def test_bidirectional_runs_each_drawn_task_in_reverse():
+    psac = PSAC(SimConfig(**SMALL, random_task_prob=1.0), num_envs=3, parallel=False, bidirectional=True,
+                seed=1, learning_starts=10_000, buffer_size=1000, hidden=(8,))
+    sim, rev = psac.env.sim, psac.reverser
+    forward = (sim.start.copy(), sim.goal.copy(), sim.map_index.copy())
+    seen = np.zeros(3, dtype=bool)
+    for _ in range(400):
+        was_reversed = rev.reversed.copy()
+        psac._collect()
+        started = rev.reversed & ~was_reversed
+        for i in np.flatnonzero(started & ~seen):
+            seen[i] = True
+            # the reverse task starts at the forward goal and drives to the forward start, on the same map
+            np.testing.assert_allclose(sim.start[i, :2], forward[1][i, :2])
+            np.testing.assert_allclose(sim.goal[i, :2], forward[0][i, :2])
+            assert sim.map_index[i] == forward[2][i] and sim.steps[i] == 0 and not sim.collided[i]
+            turned = np.angle(np.exp(1j * (sim.start[i, 2] - forward[1][i, 2])))
+            assert abs(abs(turned) - np.pi) < 1e-9 or abs(turned) < 1e-9
+        if seen.all():
+            break
+    assert seen.all()
+
+
+def write_config(tmp_path: Path, **fields) -> Path:
+    base = yaml.safe_load(EASY.read_text())
+    base.update(fields)
+    path = tmp_path / "train.yaml"
+    path.write_text(yaml.safe_dump(base))
+    return path
+
+
+def test_resume_after_kill_9_of_a_training_subprocess(tmp_path):
+    config = write_config(tmp_path, total_steps=10_000_000, parallel=True, checkpoint_every=1000,
+                          learning_starts=1000, eval_every=10_000_000, eval_episodes=10, log_every=500,
+                          hidden=[32, 32])
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "drlplan.rl.train_cli", "train", "--config", str(config),
+                             "--run-dir", str(run), "--no-progress"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    ckpt = run / "checkpoint.pt"
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline:
+            if ckpt.exists() and load_checkpoint(ckpt)["num_timesteps"] >= 2000:
+                break
+            assert proc.poll() is None, proc.stderr.read().decode()
+            time.sleep(0.2)
+        else:
+            pytest.fail("no checkpoint within 90 s")
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    killed_at = load_checkpoint(ckpt)["num_timesteps"]
+    code = train_cli(["train", "--run-dir", str(run), "--resume", "--no-progress",
+                      "--set", f"total_steps={killed_at + 1500}"])
+    assert code == 0
+    state = load_checkpoint(ckpt)
+    assert state["resumes"] == 1 and state["num_timesteps"] >= killed_at + 1500
+    steps = [h["step"] for h in state["history"]]
+    assert min(steps) < killed_at < max(steps)  # one history across the kill
+    assert (run / "policy.npz").is_file() and (run / "training_curve.png").is_file()
+
+
+def test_resume_refuses_changed_fields_and_missing_checkpoint(tmp_path, capsys):
+    assert train_cli(["train", "--run-dir", str(tmp_path / "none"), "--resume"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert train_cli(["train", "--run-dir", str(tmp_path), "--config", str(tmp_path / "nope.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read" in err and err.count("\n") == 1
+
+
+def test_smoke_training_success_rises(tmp_path):
+    """The easy task (open fields) is learned within a short serial run (deterministic: one thread)."""
+    run = tmp_path / "run"
+    config = write_config(tmp_path, total_steps=30_000, eval_every=10_000)
+    assert train_cli(["train", "--config", str(config), "--run-dir", str(run), "--no-progress"]) == 0
+    evals = [h["eval/success_rate"] for h in load_checkpoint(run / "checkpoint.pt")["history"]
+             if "eval/success_rate" in h]
+    assert len(evals) == 3
+    assert evals[0] <= 0.2 and evals[-1] >= 0.6
+    for name in ("config.yaml", "run.json", "summary.json", "policy.npz", "training_curve.png"):
+        assert (run / name).is_file()
