@@ -26,6 +26,10 @@ SECTIONS = [
     ("planners_nav2.md", "**Nav2 benchmark maps** — `drlplan bench planners --suite nav2 --data DATA`: 100 seeded "
                          "valid start/goal pairs (random headings) per map, the default robot, planned on the maps "
                          "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
+    ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum`: RL-Zoo settings, 20k steps, 3 seeds, "
+                        "SB3's SAC in the same run."),
+    ("train.md", "**Training ablation** — `drlplan bench train --minutes 4 --eval-minutes 1`: wall-clock to 90 % "
+                 "success on the default task (each arm capped at 4 minutes in this run)."),
     ("sim.md", "**Simulator** — `drlplan bench sim`: env-steps/s of the array simulator against Gymnasium's "
                "`SyncVectorEnv` over N copies of `drlplan/Nav-v0` (which itself runs on the same compiled "
                "kernel), and lidar ranges against a brute-force ray/square reference."),
