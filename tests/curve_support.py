@@ -35,3 +35,17 @@ def ompl_lengths(space, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
 
 def pose_error(pose, goal) -> tuple[float, float]:
     return math.hypot(pose[0] - goal[0], pose[1] - goal[1]), abs(wrap_angle(pose[2] - goal[2]))
+
+
+def check_against_ompl(space, starts, goals, radius, lengths_fn, path_fn) -> None:
+    """Batch lengths, scalar paths and their end poses against OMPL's ``space`` on every pair."""
+    ref = ompl_lengths(space, starts, goals)
+    ours = lengths_fn(starts, goals, radius)
+    bad = np.abs(ours - ref) > 1e-9 * np.maximum(1.0, ref)
+    assert not bad.any(), f"{bad.sum()} pairs differ, first: {starts[bad][0]} -> {goals[bad][0]}"
+    for s, g, length in zip(starts, goals, ref):
+        path = path_fn(s, g, radius)
+        assert abs(path.length - length) <= 1e-9 * max(1.0, length), (s, g, path)
+        for pose in (path.end, path.sample(0.25 * radius)[-1]):
+            dist, dth = pose_error(pose, g)
+            assert dist <= 1e-6 and dth <= 1e-6, (s, g, path)

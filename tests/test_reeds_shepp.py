@@ -19,6 +19,7 @@ from drlplan.geometry import (
 )
 from drlplan.geometry.reeds_shepp import _best
 
+import curve_support
 from curve_support import PI, ompl_lengths, pose_error, random_pairs
 
 RADII = (1.0, 2.5, 0.6)
@@ -52,16 +53,8 @@ def degenerate_pairs(rng: np.random.Generator, n: int, lateral=(1e-6, 0.1, 1.0, 
 
 
 def check_against_ompl(ob, starts, goals, radius):
-    ref = ompl_lengths(ob.ReedsSheppStateSpace(radius), starts, goals)
-    ours = reeds_shepp_lengths(starts, goals, radius)
-    bad = np.abs(ours - ref) > 1e-9 * np.maximum(1.0, ref)
-    assert not bad.any(), f"{bad.sum()} pairs differ, first: {starts[bad][0]} -> {goals[bad][0]}"
-    for s, g, length in zip(starts, goals, ref):
-        path = reeds_shepp_path(s, g, radius)
-        assert abs(path.length - length) <= 1e-9 * max(1.0, length), (s, g, path)
-        for pose in (path.end, path.sample(0.25 * radius)[-1]):
-            dist, dth = pose_error(pose, g)
-            assert dist <= 1e-6 and dth <= 1e-6, (s, g, path)
+    space = ob.ReedsSheppStateSpace(radius)
+    curve_support.check_against_ompl(space, starts, goals, radius, reeds_shepp_lengths, reeds_shepp_path)
 
 
 @pytest.mark.parametrize("radius", RADII)
