@@ -168,6 +168,14 @@ def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
     assert result.candidates[0].score == min(c.score for c in certified)
 
 
+def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
+    scn = make_scenario("pocket", 2)
+    keep_going = TwoWayHybridAStar(scn.grid, scn.vehicle, candidate_gap_tolerance=0.0).plan(scn.start, scn.goal)
+    stop = TwoWayHybridAStar(scn.grid, scn.vehicle, candidate_gap_tolerance=1e6).plan(scn.start, scn.goal)
+    assert len(keep_going.candidates) >= 2 and len(stop.candidates) == 1
+    assert stop.stats["expansions"] == stop.stats["first_solution_expansions"]
+
+
 @pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
 def test_two_way_needs_fewer_expansions_in_a_pocket_and_solves_others(name):
     scn = make_scenario(name, 1)

@@ -86,6 +86,11 @@ def test_actions_are_clipped_and_forward_only_maps_the_full_range():
     assert fwd.speed[0] == 0.0
     fwd.step(np.array([[0.0, 0.0]]))
     assert fwd.speed[0] == pytest.approx(CAR.max_speed / 2)
+    crawl = open_sim(1, allow_reverse=False, min_speed=0.2)
+    crawl.place([0], [(5.0, 5.0, 0.0)], [(8.0, 8.0, 0.0)], 0)
+    for throttle, speed in ((-1.0, 0.2), (0.0, 0.2 + (CAR.max_speed - 0.2) / 2), (1.0, CAR.max_speed)):
+        crawl.step(np.array([[throttle, 0.0]]))
+        assert crawl.speed[0] == pytest.approx(speed)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
@@ -264,7 +269,8 @@ def test_success_curriculum_promotes_and_drives_the_simulator():
     ("beams", 0, "beams"), ("dt", -0.1, "dt"), ("lidar_range", math.nan, "lidar_range"),
     ("lidar_dropout", 1.5, "lidar_dropout"), ("difficulty", "extreme", "difficulty"),
     ("tasks", ["open", "volcano"], "tasks.*volcano"), ("vehicle", "tank", "vehicle"),
-    ("max_steps", 2.5, "max_steps"), ("allow_reverse", "yes", "allow_reverse"), ("reward", 3, "reward")])
+    ("max_steps", 2.5, "max_steps"), ("allow_reverse", "yes", "allow_reverse"), ("reward", 3, "reward"),
+    ("min_speed", 0.2, "min_speed"), ("min_speed", math.inf, "min_speed")])
 def test_invalid_config_values_name_the_field(field, value, message):
     with pytest.raises(InputError, match=message):
         SimConfig.from_dict({field: value})

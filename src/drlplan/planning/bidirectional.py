@@ -4,9 +4,11 @@ Tree 0 grows from the start, tree 1 from the goal with time-reversed motion; the
 them. Whenever a node is expanded, exact Reeds-Shepp / Dubins bridges are tried to the nearest recent nodes
 of the other tree (within ``bridge_radius``) and, on the analytic-expansion schedule, to the other tree's
 root. Every collision-free bridge is a candidate. The search does not stop at the first one: it goes on
-until ``max_candidates`` distinct candidates are found or the expansions reach
+until ``max_candidates`` distinct candidates are found, the expansions reach
 ``candidate_expansion_factor`` times those of the first solution (an expansion budget rather than a clock,
-so that the same input always gives the same output). Candidates are certified and scored by
+so that the same input always gives the same output), or the shortest candidate comes within
+``candidate_gap_tolerance`` of the start's heuristic, an estimate of the shortest possible path (no later
+candidate could be much shorter). Candidates are certified and scored by
 :func:`drlplan.planning.metrics.quality_score`; the best certified one is returned, all are kept.
 """
 

@@ -66,6 +66,9 @@ class PlannerParams:
     # --- two-way search ---
     max_candidates: int = 5  # stop after this many distinct joined paths
     candidate_expansion_factor: float = 1.5  # ... or after this many times the first solution's expansions
+    # ... or once the shortest candidate is within this fraction of the start's heuristic (an estimate of the
+    # shortest possible path: later candidates could hardly be shorter)
+    candidate_gap_tolerance: float = 0.1
     bridge_radius: float | None = None  # m; other-tree nodes this close are bridge partners; None: 4 radii
     bridge_tries: int = 3  # nearest partners tried per expansion
     # Fraction of expansions given to the goal tree after a short probe; None: decided per problem, high when
@@ -123,7 +126,8 @@ def validate(p: PlannerParams) -> None:
             raise _bad(name, "must lie in [0, 1]", value)
     at_least_one = ("reverse_penalty", "non_straight_penalty", "candidate_expansion_factor")
     non_negative = ("change_penalty", "cost_penalty", "analytic_expansion_ratio", "tolerance", "yaw_tolerance",
-                    "score_reverse_weight", "score_curvature_weight", "score_clearance_weight")
+                    "candidate_gap_tolerance", "score_reverse_weight", "score_curvature_weight",
+                    "score_clearance_weight")
     positive_or_none = ("minimum_turning_radius", "xy_resolution", "primitive_length", "bridge_radius")
     non_negative_or_none = ("cusp_penalty", "score_cusp_weight")
     for name in at_least_one + non_negative + positive_or_none + non_negative_or_none + (

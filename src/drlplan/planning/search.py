@@ -26,8 +26,8 @@ from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
-NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY = range(8)
-NODE_FIELDS = 8
+NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY, NLEN = range(9)  # NLEN: length driven from the root
+NODE_FIELDS = 9
 # Per-tree counters.
 T_NODES, T_HEAP, T_EXPANDED, T_SINCE_SHOT, T_BEST = range(5)
 TREE_COUNTERS = 5
@@ -36,11 +36,11 @@ G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
 GLOBAL_COUNTERS = 5
 # Scalar parameters (``params`` array).
 (P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
- P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE, P_D0START) = range(19)
-N_PARAMS = 19
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE, P_D0START, P_GAP) = range(20)
+N_PARAMS = 20
 # Candidate fields.
-C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND = range(5)
-CANDIDATE_FIELDS = 5
+C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND, C_LEN = range(6)
+CANDIDATE_FIELDS = 6
 # Return codes of run_search.
 RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
 BUCKET_SLOTS = 8
@@ -193,7 +193,7 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
 
 
 @njit(cache=True)
-def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, n, types, lengths):
+def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, length, n, types, lengths):
     k = int(gc[G_CANDIDATES])
     for i in range(k):  # the same path found twice is not a new candidate
         if abs(cand[i, C_COST] - cost) <= 1e-9 * max(1.0, cost):
@@ -201,13 +201,21 @@ def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, n, types, lengths):
     if k >= cand.shape[0]:
         return False
     cand[k, C_NODE0], cand[k, C_NODE1], cand[k, C_COST], cand[k, C_NSEG] = n0, n1, cost, n
-    cand[k, C_FOUND] = gc[G_EXPANSIONS]
+    cand[k, C_FOUND], cand[k, C_LEN] = gc[G_EXPANSIONS], length
     ctypes[k, :] = types
     clens[k, :] = lengths
     gc[G_CANDIDATES] = k + 1
     if k == 0:
         gc[G_FIRST] = gc[G_EXPANSIONS]
     return True
+
+
+@njit(cache=True)
+def _shortest(cand, gc):
+    best = np.inf
+    for k in range(int(gc[G_CANDIDATES])):
+        best = min(best, cand[k, C_LEN])
+    return best
 
 
 @njit(cache=True)
@@ -249,7 +257,11 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
     else:
         gc[G_BRIDGE_SHOTS] += 1
     if ok:
-        _add_candidate(cand, ctypes, clens, gc, n0, n1, a[NG] + b[NG] + cost, n, types, lengths)
+        bridge = 0.0
+        for k in range(n):
+            bridge += abs(lengths[k]) * radius
+        _add_candidate(cand, ctypes, clens, gc, n0, n1, a[NG] + b[NG] + cost, a[NLEN] + b[NLEN] + bridge, n,
+                       types, lengths)
     return ok
 
 
@@ -316,7 +328,8 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
         limit = max_iter
         if gc[G_CANDIDATES] > 0:
             limit = min(max_iter, math.ceil(pr[P_FACTOR] * max(gc[G_FIRST], 1.0)))
-            if gc[G_CANDIDATES] >= cand.shape[0] or gc[G_EXPANSIONS] >= limit:
+            if gc[G_CANDIDATES] >= cand.shape[0] or gc[G_EXPANSIONS] >= limit \
+                    or _shortest(cand, gc) <= (1.0 + pr[P_GAP]) * nodes[0, 0, NH]:
                 return DONE
         elif gc[G_EXPANSIONS] >= max_iter:
             return ITERATION_LIMIT
@@ -392,7 +405,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             k = int(tc[t, T_NODES])
             nodes[t, k, NX], nodes[t, k, NY], nodes[t, k, NTH] = nx, ny, nth
             nodes[t, k, NG], nodes[t, k, NH], nodes[t, k, NPARENT] = ng, h, i
-            nodes[t, k, NPRIM], nodes[t, k, NKEY] = p, nkey
+            nodes[t, k, NPRIM], nodes[t, k, NKEY], nodes[t, k, NLEN] = p, nkey, node[NLEN] + prim_len
             closed[t, k] = False
             tc[t, T_NODES] = k + 1
             visited[nkey] = k
@@ -402,5 +415,6 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                 tc[0, T_BEST] = k
             if t == 0 and pr[P_TOL] > 0.0 and math.hypot(nx - goal[0], ny - goal[1]) <= pr[P_TOL] \
                     and abs(wrap_angle_nb(nth - goal[2])) <= pr[P_YAWTOL]:
-                _add_candidate(cand, ctypes, clens, gc, k, 0, ng, 0, np.zeros(5, dtype=np.int8), np.zeros(5))
+                _add_candidate(cand, ctypes, clens, gc, k, 0, ng, nodes[0, k, NLEN], 0, np.zeros(5, dtype=np.int8),
+                               np.zeros(5))
     return RUNNING

@@ -33,6 +33,7 @@ class SimConfig:
     # --- car and actions
     vehicle: str = "default"  # vehicle preset name (drlplan.vehicle.PRESETS)
     allow_reverse: bool = True  # action[0] < 0 drives backwards (up to the vehicle's max_reverse_speed)
+    min_speed: float = 0.0  # m/s, forward-only cars (allow_reverse=false): the speed at action[0] = -1
     # --- lidar (360 degrees, beam 0 along the heading, counter-clockwise)
     beams: int = 36  # number of beams
     lidar_range: float = 10.0  # m, maximum range (paper's sensor: 25 m)
@@ -67,14 +68,21 @@ class SimConfig:
         _integer("map_seed", self.map_seed, minimum=0)
         if not isinstance(self.allow_reverse, bool):
             raise InputError(f"sim config: allow_reverse must be true or false, got {self.allow_reverse!r}")
+        _number("min_speed", self.min_speed)
+        if self.min_speed < 0 or (self.allow_reverse and self.min_speed != 0):
+            raise InputError(f"sim config: min_speed must be >= 0, and 0 unless allow_reverse is false, "
+                             f"got {self.min_speed}")
         if self.lidar_offset is not None:
             _number("lidar_offset", self.lidar_offset)
         if not isinstance(self.vehicle, str):
             raise InputError(f"sim config: vehicle must be a preset name, got {self.vehicle!r}")
         try:
-            get_vehicle(self.vehicle)
+            car = get_vehicle(self.vehicle)
         except InputError as exc:
             raise InputError(f"sim config: vehicle: {exc}") from None
+        if self.min_speed > car.max_speed:
+            raise InputError(f"sim config: min_speed {self.min_speed} exceeds the vehicle's max_speed "
+                             f"{car.max_speed}")
         tasks = (self.tasks,) if isinstance(self.tasks, str) else self.tasks
         if not isinstance(tasks, (list, tuple)) or not tasks or not all(isinstance(t, str) for t in tasks):
             raise InputError(f"sim config: tasks must be a non-empty list of scenario names, got {self.tasks!r}")

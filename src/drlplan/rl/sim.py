@@ -8,7 +8,7 @@ trajectory whether it is simulated alone or among thousands.
 
 **Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``): ``a[0]`` is the speed,
 ``a[0] * max_speed`` forward and ``a[0] * max_reverse_speed`` backwards (with ``allow_reverse=False``,
-``(a[0] + 1) / 2 * max_speed``), ``a[1] * max_steer`` the steering angle. Both hold for one step ``dt``.
+``min_speed + (a[0] + 1) / 2 * (max_speed - min_speed)``), ``a[1] * max_steer`` the steering angle. Both hold for one step ``dt``.
 
 **Observation** ``(N, beams + 5)`` float32, per robot::
 
@@ -80,14 +80,14 @@ def _update_one(i, modes, actions, state, maps, car, sensor, tasks, rules, out):
     limits, weights = rules
     collided, reached, reward, terminated, truncated, ranges, obs, corners = out
     dt, wheelbase, max_speed, max_reverse, max_steer = params[0], params[1], params[2], params[3], params[4]
-    reverse, disc_radius = params[5] > 0.0, params[6]
+    reverse, disc_radius, min_speed = params[5] > 0.0, params[6], params[7]
     lidar_range, offset, noise_std, dropout, goal_scale = lid[0], lid[1], lid[2], lid[3], lid[4]
     mode = modes[i]
     d_prev = distance[i]
     if mode == STEP:
         throttle = min(max(actions[i, 0], -1.0), 1.0)
         if not reverse:
-            speed[i] = (throttle + 1.0) / 2.0 * max_speed
+            speed[i] = min_speed + (throttle + 1.0) / 2.0 * (max_speed - min_speed)
         elif throttle >= 0.0:
             speed[i] = throttle * max_speed
         else:
@@ -185,7 +185,7 @@ class NavSim:
             self.set_difficulty(curriculum.level if curriculum is not None else self.config.difficulty)
         checker = FootprintChecker(self.maps.grid(0), car)
         self._car = (np.array([self.config.dt, car.wheelbase, car.max_speed, car.max_reverse_speed, car.max_steer,
-                               float(self.config.allow_reverse), checker.disc_radius]),
+                               float(self.config.allow_reverse), checker.disc_radius, self.config.min_speed]),
                      np.array([car.front, car.rear_overhang, car.width / 2]), checker.disc_offsets,
                      *pack_polygons([]), np.zeros((0, 4)))  # no obstacle polygons: cells only
         angles = beam_angles(self.config.beams)
