@@ -15,7 +15,7 @@ from drlplan.rl.config import SimConfig
 from drlplan.rl.evaluate import evaluate, straight_blocked, wilson_interval
 from drlplan.rl.networks import Actor
 from drlplan.rl.policy_file import load_policy, save_policy
-from drlplan.rl.sim import NavSim
+from drlplan.rl.sim import NavSim, throttle_for
 from drlplan.rl.train_cli import main as cli
 from drlplan.vehicle import get_vehicle
 from drlplan.world.grid import OccupancyGrid
@@ -45,11 +45,13 @@ def test_straight_blocked_sees_a_wall_between_start_and_goal():
 
 def test_outcomes_by_construction():
     # a goal radius larger than the map: every episode succeeds on its first step
-    s = evaluate(lambda obs: np.zeros((len(obs), 2)), SimConfig(**SMALL, goal_radius=100.0), episodes=20)
+    cfg = SimConfig(**SMALL, goal_radius=100.0)
+    s = evaluate(lambda obs: np.tile([throttle_for(cfg, 0.0), 0.0], (len(obs), 1)), cfg, episodes=20)
     assert (s["success_rate"], s["collision_rate"], s["timeout_rate"]) == (1.0, 0.0, 0.0)
     assert s["mean_time_to_goal"] == pytest.approx(0.1) and s["mean_path_length"] == 0.0
     # standing still never arrives: every episode times out
-    s = evaluate(lambda obs: np.zeros((len(obs), 2)), SimConfig(**SMALL), episodes=20)
+    cfg = SimConfig(**SMALL)
+    s = evaluate(lambda obs: np.tile([throttle_for(cfg, 0.0), 0.0], (len(obs), 1)), cfg, episodes=20)
     assert (s["episodes"], s["timeout_rate"], s["success_ci95"][0]) == (20, 1.0, 0.0)
     assert s["mean_path_length"] is None and s["straight_blocked_rate"] == 0.0
 

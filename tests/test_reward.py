@@ -10,7 +10,7 @@ import pytest
 from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
 from drlplan.rl.reward import RewardWeights, compute_reward
-from drlplan.rl.sim import NavSim
+from drlplan.rl.sim import NavSim, throttle_for
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import Scenario
 
@@ -45,6 +45,9 @@ def test_weights_are_configurable_and_validated():
     w = RewardWeights(progress=2.0, collision=-5.0, goal=10.0, timeout=-1.0)
     assert one(1.0, 0.5, reached=True, weights=w) == pytest.approx(11.0)
     assert one(1.0, 1.0, timed_out=True, weights=w) == pytest.approx(-1.0)
+    per_step = RewardWeights(time=-0.05)
+    assert one(3.0, 3.0, weights=per_step) == pytest.approx(-0.05)
+    assert one(0.5, 0.2, reached=True, weights=per_step) == pytest.approx(0.3 + 25.0 - 0.05)
     assert SimConfig.from_dict({"reward": {"goal": 30}}).reward.goal == 30
     with pytest.raises(InputError, match="reward weight.*gaol"):
         SimConfig.from_dict({"reward": {"gaol": 30}})
@@ -117,5 +120,5 @@ def test_timeout_truncates_with_no_bonus():
 def test_timeout_weight_applies_on_the_truncating_step_only():
     sim, _ = corridor_sim(max_steps=3, reward={"timeout": -2.0})
     sim.place([0], [(1.0, 2.0, 0.0)], [(6.0, 2.0, 0.0)], 0)
-    records = drive(sim, (0.0, 0.0), 100)
-    assert [r[2] for r in records] == [0.0, 0.0, -2.0]
+    records = drive(sim, (throttle_for(sim.config, 0.0), 0.0), 100)
+    assert [r[2] for r in records] == pytest.approx([0.0, 0.0, -2.0], abs=1e-12)

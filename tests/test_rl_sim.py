@@ -10,7 +10,7 @@ import pytest
 
 from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
-from drlplan.rl.sim import PARALLEL_MIN_ROBOTS, NavSim
+from drlplan.rl.sim import PARALLEL_MIN_ROBOTS, NavSim, throttle_for
 from drlplan.vehicle import bicycle_arc_nb
 from drlplan.rl.tasks import SuccessCurriculum, scenario_pool
 from drlplan.vehicle import bicycle_derivative, bicycle_step, get_vehicle
@@ -86,6 +86,10 @@ def test_actions_are_clipped_and_forward_only_maps_the_full_range():
     assert fwd.speed[0] == 0.0
     fwd.step(np.array([[0.0, 0.0]]))
     assert fwd.speed[0] == pytest.approx(CAR.max_speed / 2)
+    for speed in (-CAR.max_reverse_speed, 0.0, 0.3, CAR.max_speed):  # throttle_for inverts the scaling
+        sim.place([0], [(5.0, 5.0, 0.0)], [(8.0, 8.0, 0.0)], 0)
+        sim.step(np.array([[throttle_for(sim.config, speed), 0.0], [0.0, 0.0]]))
+        assert sim.speed[0] == pytest.approx(speed, abs=1e-12)
     crawl = open_sim(1, allow_reverse=False, min_speed=0.2)
     crawl.place([0], [(5.0, 5.0, 0.0)], [(8.0, 8.0, 0.0)], 0)
     for throttle, speed in ((-1.0, 0.2), (0.0, 0.2 + (CAR.max_speed - 0.2) / 2), (1.0, CAR.max_speed)):

@@ -2,7 +2,7 @@
 
 On every step::
 
-    reward = step + final_goal
+    reward = step + final_goal (+ time)
     step       = progress * (d_prev - d)        # decrease of the distance to the goal over this step
     final_goal = collision  (-20)  on the step that ends in a collision,
                  goal       (+25)  on the step that reaches the goal,
@@ -10,7 +10,8 @@ On every step::
                  0                 otherwise.
 
 ``d`` is the Euclidean distance from the rear-axle centre to the goal position. The defaults are the paper's
-weights. A collision takes precedence over reaching the goal on the same step, and a timeout only counts when
+weights. ``time`` is not part of eq. (4) (0 by default): a constant added to every step, the usual cost of
+time that keeps a policy from waiting in front of an obstacle. A collision takes precedence over reaching the goal on the same step, and a timeout only counts when
 the step ended neither way.
 """
 
@@ -33,6 +34,7 @@ class RewardWeights:
     collision: float = -20.0  # on the step that ends in a collision
     goal: float = 25.0  # on the step that reaches the goal
     timeout: float = 0.0  # on the step that ends the episode by timeout (truncation)
+    time: float = 0.0  # on every step (not in eq. 4)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -41,7 +43,7 @@ class RewardWeights:
                 raise InputError(f"sim config: reward.{f.name} must be a finite number, got {value!r}")
 
     def as_array(self) -> np.ndarray:
-        """``[progress, collision, goal, timeout]`` for the kernels."""
+        """``[progress, collision, goal, timeout, time]`` for the kernels."""
         return np.array(astuple(self), dtype=np.float64)
 
 
@@ -56,7 +58,7 @@ def step_reward(d_prev, d, collided, reached, timed_out, weights):
         final_goal = weights[3]
     else:
         final_goal = 0.0
-    return weights[0] * (d_prev - d) + final_goal
+    return weights[0] * (d_prev - d) + final_goal + weights[4]
 
 
 @njit(cache=True)

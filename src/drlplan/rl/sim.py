@@ -6,9 +6,10 @@ no Python loop over robots or beams. Each robot drives on a map of the pool (:mo
 its tasks and its lidar noise from its own counter-based random stream, and therefore follows exactly the same
 trajectory whether it is simulated alone or among thousands.
 
-**Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``): ``a[0]`` is the speed,
-``a[0] * max_speed`` forward and ``a[0] * max_reverse_speed`` backwards (with ``allow_reverse=False``,
-``min_speed + (a[0] + 1) / 2 * (max_speed - min_speed)``), ``a[1] * max_steer`` the steering angle. Both hold for one step ``dt``.
+**Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``), held for one step ``dt``:
+``a[0]`` is the speed, ``a[0] * max_speed`` forward and ``a[0] * max_reverse_speed`` backwards (with
+``allow_reverse=False``, ``min_speed + (a[0] + 1) / 2 * (max_speed - min_speed)``); ``a[1] * max_steer`` is the
+steering angle. :func:`throttle_for` gives the ``a[0]`` of a speed.
 
 **Observation** ``(N, beams + 5)`` float32, per robot::
 
@@ -60,6 +61,17 @@ class SimStep(NamedTuple):
     reward: np.ndarray  # (N,) float64
     terminated: np.ndarray  # (N,) bool: collision or goal
     truncated: np.ndarray  # (N,) bool: timeout
+
+
+def throttle_for(config: SimConfig, speed):
+    """The action ``a[0]`` that drives at ``speed`` (m/s, clipped to the speed range): the inverse of the
+    speed scaling in the module docstring."""
+    car = config.car
+    if not config.allow_reverse:
+        speed = np.clip(speed, config.min_speed, car.max_speed)
+        return 2.0 * (speed - config.min_speed) / (car.max_speed - config.min_speed) - 1.0
+    speed = np.clip(speed, -car.max_reverse_speed, car.max_speed)
+    return np.where(speed >= 0.0, speed / car.max_speed, speed / car.max_reverse_speed)
 
 
 # What the kernel does to a robot (its entry in the ``modes`` array).

@@ -20,6 +20,7 @@ from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
 from drlplan.rl.env import NavEnv
 from drlplan.rl.render import save_gif
+from drlplan.rl.sim import throttle_for
 
 Policy = Callable[[np.ndarray], np.ndarray]
 POLICIES = ("random", "straight")
@@ -42,8 +43,9 @@ def straight_policy(config: SimConfig) -> Policy:
     def act(obs: np.ndarray) -> np.ndarray:
         bearing = math.atan2(obs[beams + 1], obs[beams + 2])
         free_ahead = float(obs[:beams][ahead].min()) * config.lidar_range
-        speed = min(1.0, max(0.15, (free_ahead - car.length) / (2 * car.length)))
-        return np.array([speed, np.clip(bearing / car.max_steer, -1.0, 1.0)], dtype=np.float32)
+        fraction = min(1.0, max(0.15, (free_ahead - car.length) / (2 * car.length)))
+        return np.array([throttle_for(config, fraction * car.max_speed), np.clip(bearing / car.max_steer, -1.0, 1.0)],
+                        dtype=np.float32)
 
     return act
 
