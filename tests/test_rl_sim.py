@@ -184,6 +184,35 @@ def test_random_tasks_are_valid_problems_and_scenario_tasks_are_the_scenarios():
     assert 0.5 < random_seen / (3 * 64) < 0.8
 
 
+def forward_arcs_collide(grid, start, length: float) -> bool:
+    """True if the car hits an obstacle on each of its full-left, straight and full-right forward arcs."""
+    s = np.linspace(0.0, length, 60)[1:]
+    for steer in (-CAR.max_steer, 0.0, CAR.max_steer):
+        x, y, th = bicycle_step(np.full(s.size, start[0]), np.full(s.size, start[1]), np.full(s.size, start[2]),
+                                s, np.full(s.size, steer), 1.0, CAR.wheelbase)
+        if not exact_collides_cells(grid, CAR, np.stack([x, y, th], axis=1)).any():
+            return False
+    return True
+
+
+def test_random_starts_leave_a_forward_only_car_room_to_drive_away():
+    quarter_turn = 0.5 * math.pi * CAR.min_turning_radius
+    boxed_in = {}
+    for reverse in (True, False):
+        cfg = SimConfig(tasks=("clutter",), difficulty="hard", map_pool_size=4, random_task_prob=1.0,
+                        allow_reverse=reverse)
+        sim = NavSim(128, cfg)
+        sim.seed(list(range(128)))
+        boxed_in[reverse] = 0
+        for _ in range(3):
+            sim.reset()
+            for i in range(128):
+                grid = sim.maps.scenarios[sim.map_index[i]].grid
+                boxed_in[reverse] += forward_arcs_collide(grid, sim.start[i], quarter_turn)
+    assert boxed_in[False] == 0
+    assert boxed_in[True] > 0  # with reverse the car may start nose to an obstacle, so the test can tell
+
+
 def test_robots_are_independent_of_the_batch_and_deterministic():
     cfg = SimConfig(tasks=("clutter", "open"), map_pool_size=4, lidar_noise_std=0.02, lidar_dropout=0.05,
                     max_steps=40)

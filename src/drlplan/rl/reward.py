@@ -10,9 +10,9 @@ On every step::
                  0                 otherwise.
 
 ``d`` is the Euclidean distance from the rear-axle centre to the goal position. The defaults are the paper's
-weights. ``time`` is not part of eq. (4) (0 by default): a constant added to every step, the usual cost of
-time that keeps a policy from waiting in front of an obstacle. A collision takes precedence over reaching the goal on the same step, and a timeout only counts when
-the step ended neither way.
+weights. A collision takes precedence over reaching the goal on the same step, and a timeout only counts when
+the step ended neither way. ``time`` is not part of eq. (4) (0 by default): a constant added to every step,
+the usual cost of time that keeps a policy from waiting in front of an obstacle.
 """
 
 from __future__ import annotations

@@ -258,7 +258,7 @@ class NavSim:
         cfg = self.config
         self.difficulty = level
         self._tasks = task_args(self._levels[level], cfg.random_task_prob, cfg.task_min_distance, cfg.car,
-                                self.maps)
+                                self.maps, cfg.allow_reverse)
 
     def seed(self, seeds, idx=None) -> None:
         """Give robots ``idx`` (default: all) the random streams of integer ``seeds`` and restart their

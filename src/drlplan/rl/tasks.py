@@ -10,7 +10,9 @@ its episode number and a draw index, so the draw does not depend on the other ro
 difficulty's pool and then, with probability ``random_task_prob``, a random task on it: a start and a goal pose
 uniform over the map, both clear of obstacles by the scenarios' safety margin, with footprint centres in the
 same connected free region (the rule of :func:`drlplan.world.scenarios.same_free_component`) and at least
-``task_min_distance`` apart. Otherwise, or when no random pose is found in :data:`MAX_POSE_DRAWS` draws, the
+``task_min_distance`` apart. The start must also leave the car room to drive away: a quarter turn at full
+lock either way, or as far straight ahead (or, when the car may reverse, behind), stays clear — a car that
+cannot stop, put nose to a wall, could not avoid it. Otherwise, or when no random pose is found in :data:`MAX_POSE_DRAWS` draws, the
 robot gets the scenario's own start and goal.
 
 **Curriculum.** :meth:`drlplan.rl.sim.NavSim.set_difficulty` switches the pool used by later episodes; a
@@ -29,7 +31,7 @@ from numba import njit
 
 from drlplan.errors import InputError
 from drlplan.rl.lidar import ray_field
-from drlplan.vehicle import Vehicle
+from drlplan.vehicle import Vehicle, bicycle_arc_nb
 from drlplan.world.collision import _rect_hits_cells
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import DIFFICULTIES, SAFETY_FRACTION, Scenario, free_regions, make_scenario
@@ -159,6 +161,28 @@ def map_field_nb(maps, m):
 
 
 @njit(cache=True)
+def _has_room(pose, obst, res, ox, oy, geom, corners, wheelbase, max_steer, reverse, length):
+    """True if one of the car's extreme arcs (full lock left or right, or straight; forward, and backward
+    when it may reverse) stays clear for ``length`` metres from ``pose``."""
+    steps = max(1, int(math.ceil(length / res)))
+    ds = length / steps
+    for direction in (1.0, -1.0):
+        if direction < 0.0 and not reverse:
+            break
+        for steer in (0.0, max_steer, -max_steer):
+            x, y, th = pose[0], pose[1], pose[2]
+            free = True
+            for _ in range(steps):
+                x, y, th = bicycle_arc_nb(x, y, th, direction * ds, steer, 1.0, wheelbase)
+                if _rect_hits_cells(x, y, th, obst, res, ox, oy, geom, corners):
+                    free = False
+                    break
+            if free:
+                return True
+    return False
+
+
+@njit(cache=True)
 def _random_pose(key, episode, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, out):
     """Draw a pose uniform over the map; returns its free-region label (0: rejected)."""
     h, w = obst.shape
@@ -176,12 +200,13 @@ def _random_pose(key, episode, draw, obst, labels, res, ox, oy, spawn_geom, cent
 
 
 def task_args(active: np.ndarray, random_prob: float, min_distance: float, vehicle: Vehicle,
-              stack: MapStack) -> tuple:
+              stack: MapStack, allow_reverse: bool = True) -> tuple:
     """The arrays :func:`draw_task_nb` takes: the maps to draw from, the draw settings, the car's grown
     footprint and the scenarios' own tasks."""
     shift = (vehicle.front - vehicle.rear_overhang) / 2  # rear axle to footprint centre
-    return (np.asarray(active, dtype=np.int64), np.array([random_prob, min_distance, shift]),
-            spawn_geometry(vehicle), stack.tasks)
+    room = 0.5 * math.pi * vehicle.min_turning_radius  # a quarter turn
+    settings = [random_prob, min_distance, shift, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse), room]
+    return (np.asarray(active, dtype=np.int64), np.array(settings), spawn_geometry(vehicle), stack.tasks)
 
 
 @njit(cache=True)
@@ -192,6 +217,7 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
     """
     active, settings, spawn_geom, own = tasks
     random_prob, min_distance, centre_shift = settings[0], settings[1], settings[2]
+    wheelbase, max_steer, reverse, room = settings[3], settings[4], settings[5] > 0.0, settings[6]
     key, ep = keys[i], episodes[i]
     m = active[min(int(counter_uniform(key, STREAM_TASK, ep, 0) * active.shape[0]), active.shape[0] - 1)]
     out_map[i] = m
@@ -208,8 +234,10 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
     for _ in range(MAX_POSE_DRAWS):
         label = _random_pose(key, ep, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, start)
         draw += 1
-        if label != 0:
+        if label != 0 and _has_room(start, obst, res, ox, oy, spawn_geom, corners, wheelbase, max_steer, reverse,
+                                    room):
             break
+        label = 0
     if label == 0:
         return
     for _ in range(MAX_POSE_DRAWS):
