@@ -16,6 +16,8 @@ from drlplan.errors import InputError
 from drlplan.rl import ENV_ID, NavEnv, NavVectorEnv, register_envs
 from drlplan.rl.render import CAR_RGB
 from drlplan.rl.sim import PARALLEL_MIN_ROBOTS
+from drlplan.rl.config import SimConfig
+from drlplan.rl.policy_file import load_default_policy
 from drlplan.rl.sim_cli import run_sim
 
 register_envs()
@@ -176,3 +178,10 @@ def test_run_sim_writes_a_gif(tmp_path):
     assert len(calls) == 7
     with pytest.raises(InputError, match="unknown policy"):
         run_sim("open", 0, "policy.pt", None)
+
+
+def test_run_sim_drives_a_trained_policy_on_its_own_task_and_car():
+    trained = SimConfig.resolve(load_default_policy().sim_config)
+    summary = run_sim(None, 0, "default", None, config={"max_steps": 5})
+    assert summary["task"] == trained.tasks[0]
+    assert summary["episodes"][0]["steps"] <= 5  # the given fields still apply

@@ -2,7 +2,8 @@
 write them as a GIF (map, lidar rays, car footprint, goal, trail).
 
 Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from the scenario's own start to its
-own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
+own goal. A trained policy runs on the simulator settings it was trained with (its car's speed range, lidar,
+...), and by default on its own task. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
 the lidar sees an obstacle ahead), ``default`` (the shipped trained policy), a policy file written by
 ``drlplan train``, or, from Python, any callable mapping an observation to an action.
 """
@@ -68,12 +69,21 @@ def make_policy(policy: str | Policy, config: SimConfig, seed: int) -> Policy:
     raise InputError(f"unknown policy {policy!r}; use default, {', '.join(POLICIES)} or a policy .npz file")
 
 
-def run_sim(task: str, seed: int, policy: str | Policy, gif: str | Path | None, episodes: int = 1, *,
+def _trained_policy(policy: str | Policy):
+    """The loaded policy file when ``policy`` names one (``default`` or a path), else None."""
+    if callable(policy) or policy in POLICIES:
+        return None
+    return make_policy(policy, SimConfig(), 0)
+
+
+def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path | None, episodes: int = 1, *,
             difficulty: str = "medium", config: SimConfig | Mapping[str, Any] | None = None,
             fps: float | None = None) -> dict[str, Any]:
     """Run ``episodes`` episodes (see the module docstring); write them to ``gif`` if given.
 
-    ``config`` sets other simulator fields (its task, pool and difficulty fields are replaced). Returns a
+    ``task`` None is the policy's own first task (``open`` for ``random`` and ``straight``). ``config`` sets
+    other simulator fields over those the policy was trained with (its task, pool and difficulty fields are
+    replaced). Returns a
     JSON-ready summary: per episode its seed, steps, return, outcome (goal, collision or timeout) and final
     distance to the goal.
     """
@@ -81,10 +91,14 @@ def run_sim(task: str, seed: int, policy: str | Policy, gif: str | Path | None, 
         raise InputError(f"episodes must be a positive integer, got {episodes!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    base = SimConfig.resolve(config)
+    trained = _trained_policy(policy)
+    base = SimConfig.resolve(trained.sim_config if trained is not None else None)
+    if config is not None:
+        base = SimConfig.resolve(base, **(config.to_dict() if isinstance(config, SimConfig) else dict(config)))
+    task = task or (base.tasks[0] if trained is not None else "open")
     frames: list[np.ndarray] = []
     results = []
-    act = None
+    act = trained
     for k in range(episodes):
         cfg = SimConfig.resolve(base, tasks=(task,), difficulty=difficulty, map_pool_size=1, map_seed=seed + k,
                                 random_task_prob=0.0)
