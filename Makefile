@@ -31,6 +31,7 @@ bench: $(STAMP)
 	$(VENV)/bin/drlplan bench planners --suite tpcap --data $(DATA) --out benchmarks/results
 	$(VENV)/bin/drlplan bench planners --suite nav2 --data $(DATA) --out benchmarks/results --repeats 1 --no-ompl
 	$(VENV)/bin/drlplan bench sim --out benchmarks/results
+	$(VENV)/bin/drlplan bench route --out benchmarks/results
 	$(PY) benchmarks/readme_tables.py
 
 clean:

@@ -30,6 +30,9 @@ SECTIONS = [
                         "SB3's SAC in the same run."),
     ("train.md", "**Training ablation** — `drlplan bench train --minutes 4 --eval-minutes 1`: wall-clock to 90 % "
                  "success on the default task (each arm capped at 4 minutes in this run)."),
+    ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
+                 "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
+                 "held-out scenarios of each kind, medium difficulty."),
     ("sim.md", "**Simulator** — `drlplan bench sim`: env-steps/s of the array simulator against Gymnasium's "
                "`SyncVectorEnv` over N copies of `drlplan/Nav-v0` (which itself runs on the same compiled "
                "kernel), and lidar ranges against a brute-force ray/square reference."),

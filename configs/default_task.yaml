@@ -7,7 +7,7 @@ max_minutes: 20
 seed: 0
 torch_threads: 1
 numba_threads: 1
-sim: {tasks: [clutter], allow_reverse: false, min_speed: 0.3}
+sim: {tasks: [clutter], allow_reverse: false, min_speed: 0.3, beams: 72}
 num_envs: 32
 parallel: true
 bidirectional: true

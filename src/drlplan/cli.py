@@ -176,7 +176,8 @@ def cmd_demo(args) -> int:
 
 
 BENCHES = {"planners": "drlplan.bench.planners", "sim": "drlplan.bench.sim", "geometry": "drlplan.bench.geometry",
-           "maps": "drlplan.bench.maps", "sac-pendulum": "drlplan.bench.sac_pendulum", "train": "drlplan.bench.train"}
+           "maps": "drlplan.bench.maps", "sac-pendulum": "drlplan.bench.sac_pendulum", "train": "drlplan.bench.train",
+           "route": "drlplan.bench.route"}
 
 
 def cmd_bench(args) -> int:
@@ -241,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_train_parser(verbs)
     add_eval_parser(verbs)
 
-    bench = verbs.add_parser("bench", help="run a benchmark (planners, sim, geometry, maps); see NAME --help")
+    bench = verbs.add_parser("bench", help="run a benchmark (" + ", ".join(BENCHES) + "); see NAME --help")
     bench.add_argument("name", choices=tuple(BENCHES))
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
     bench.set_defaults(func=cmd_bench)
