@@ -14,7 +14,7 @@ from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
 from drlplan.rl.evaluate import evaluate, straight_blocked, wilson_interval
 from drlplan.rl.networks import Actor
-from drlplan.rl.policy_file import load_policy, save_policy
+from drlplan.rl.policy_file import load_default_policy, load_policy, save_policy
 from drlplan.rl.sim import NavSim, throttle_for
 from drlplan.rl.train_cli import main as cli
 from drlplan.vehicle import get_vehicle
@@ -67,8 +67,9 @@ def test_same_seed_same_result_and_rates_add_up():
 
 
 def test_default_task_is_not_trivial():
-    """On the default task the straight start-goal segment is blocked in at least half of the episodes."""
-    sim = NavSim(400, SimConfig())
+    """On the default task (the shipped policy's) the straight start-goal segment is blocked in at least half
+    of the episodes."""
+    sim = NavSim(400, SimConfig.resolve(load_default_policy().sim_config))
     sim.seed(list(range(400)))
     sim.reset()
     assert straight_blocked(sim).mean() >= 0.5

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -79,3 +80,17 @@ def test_bad_route_arguments_are_named():
         policy_route(field(), (1, 3, 0), (9, 3, 0), homing, CONFIG, max_steps=0)
     with pytest.raises(InputError, match="join_radius"):
         policy_route(field(), (1, 3, 0), (9, 3, 0), homing, CONFIG, join_radius=-1.0)
+
+
+def test_bench_route_writes_results(tmp_path):
+    from drlplan.bench.route import main
+
+    assert main(["--out", str(tmp_path), "--seeds", "2"]) == 0
+    result = json.loads((tmp_path / "route.json").read_text())
+    kinds = {s["kind"] for s in result["summary"]}
+    assert len(result["rows"]) == 2 * 2 * len(kinds) and "pocket" in kinds
+    for s in result["summary"]:
+        rows = [r for r in result["rows"] if r["kind"] == s["kind"] and r["bidirectional"] == s["bidirectional"]]
+        assert s["success"] == sum(r["status"] == "success" for r in rows)
+        assert s["bidirectional"] or s["joined"] == 0  # only two halves can be joined
+    assert "| scenario | rollout |" in (tmp_path / "route.md").read_text()
