@@ -2,10 +2,10 @@
 write them as a GIF (map, lidar rays, car footprint, goal, trail).
 
 Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from the scenario's own start to its
-own goal. A trained policy runs on the simulator settings it was trained with (its car's speed range, lidar,
-...), and by default on its own task. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
+own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
 the lidar sees an obstacle ahead), ``default`` (the shipped trained policy), a policy file written by
-``drlplan train``, or, from Python, any callable mapping an observation to an action.
+``drlplan train``, or, from Python, any callable mapping an observation to an action. A trained policy runs on
+the simulator settings it was trained with (its car's speed range, lidar, ...) and by default on its own task.
 """
 
 from __future__ import annotations
@@ -83,9 +83,8 @@ def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path |
 
     ``task`` None is the policy's own first task (``open`` for ``random`` and ``straight``). ``config`` sets
     other simulator fields over those the policy was trained with (its task, pool and difficulty fields are
-    replaced). Returns a
-    JSON-ready summary: per episode its seed, steps, return, outcome (goal, collision or timeout) and final
-    distance to the goal.
+    replaced). Returns a JSON-ready summary: per episode its seed, steps, return, outcome (goal, collision or
+    timeout) and final distance to the goal.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise InputError(f"episodes must be a positive integer, got {episodes!r}")

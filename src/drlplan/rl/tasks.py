@@ -12,8 +12,8 @@ uniform over the map, both clear of obstacles by the scenarios' safety margin, w
 same connected free region (the rule of :func:`drlplan.world.scenarios.same_free_component`) and at least
 ``task_min_distance`` apart. The start must also leave the car room to drive away: a quarter turn at full
 lock either way, or as far straight ahead (or, when the car may reverse, behind), stays clear — a car that
-cannot stop, put nose to a wall, could not avoid it. Otherwise, or when no random pose is found in :data:`MAX_POSE_DRAWS` draws, the
-robot gets the scenario's own start and goal.
+cannot stop, put nose to a wall, could not avoid it. Otherwise, or when no random pose is found in
+:data:`MAX_POSE_DRAWS` draws, the robot gets the scenario's own start and goal.
 
 **Curriculum.** :meth:`drlplan.rl.sim.NavSim.set_difficulty` switches the pool used by later episodes; a
 :class:`SuccessCurriculum` passed to the simulator calls it from the success rate of finished episodes.
