@@ -227,6 +227,7 @@ def test_bad_endpoints(start, words):
     ({"reverse_penalty": -1.0}, "reverse_penalty"), ({"angle_quantization_bins": 0}, "angle_quantization_bins"),
     ({"minimum_turning_radius": 0.1}, "minimum_turning_radius"), ({"change_penalty": -0.5}, "change_penalty"),
     ({"max_planning_time": 0}, "max_planning_time"), ({"motion_model_for_search": "HOVER"}, "motion_model"),
+    ({"candidate_gap_tolerance": -0.1}, "candidate_gap_tolerance"),
 ])
 def test_bad_parameters_name_the_parameter(override, name):
     with pytest.raises(InputError, match=name):
