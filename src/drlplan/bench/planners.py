@@ -55,7 +55,8 @@ def _cases(suite: str, data: Path | None, count: int | None):
     from drlplan.world.scenarios import make_scenario
 
     if suite == "pocket":
-        groups = (("pocket", count or 20), ("open", max(1, (count or 20) // 4)), ("clutter", max(1, (count or 20) // 4)))
+        total = count or 20
+        groups = (("pocket", total), ("open", max(1, total // 4)), ("clutter", max(1, total // 4)))
         for name, n in groups:
             for seed in range(n):
                 s = make_scenario(name, seed)
@@ -190,7 +191,8 @@ def summarise(rows: list[dict]) -> tuple[str, dict]:
         common = [c for c in one if c in two]
         if common:
             summary[f"{group}/ratio"] = {
-                "median_expansion_ratio": _median([one[c]["expansions"] / max(two[c]["expansions"], 1) for c in common]),
+                "median_expansion_ratio": _median([one[c]["expansions"] / max(two[c]["expansions"], 1)
+                                                   for c in common]),
                 "median_time_ratio": _median([one[c]["time_s"] / two[c]["time_s"] for c in common]),
                 "worst_time_ratio_two_over_one": max(two[c]["time_s"] / one[c]["time_s"] for c in common)}
     text = "\n".join(lines)
@@ -246,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
         print("\n" + md)
         args.out.mkdir(parents=True, exist_ok=True)
         write_json_atomic({"suite": suite, "rows": rows, "summary": summary, "repeats": args.repeats,
-                           "threads": 1, "versions": versions("numpy", "numba", "ompl", "drlplan")}, args.out / f"planners_{suite}.json")
+                           "threads": 1, "versions": versions("numpy", "numba", "ompl", "drlplan")},
+                          args.out / f"planners_{suite}.json")
         (args.out / f"planners_{suite}.md").write_text(md)
     return 0
 
