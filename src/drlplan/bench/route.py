@@ -19,12 +19,12 @@ import numpy as np
 from drlplan.bench.common import versions, write_results
 from drlplan.rl.config import SimConfig
 from drlplan.rl.route import policy_route
-from drlplan.rl.sim_cli import make_policy
+from drlplan.rl.policy_file import load_default_policy, load_policy
 from drlplan.world.scenarios import list_scenarios, make_scenario
 
 
 def run(policy_name: str, seeds: int, first_seed: int, difficulty: str) -> list[dict]:
-    policy = make_policy(policy_name, SimConfig(), 0)
+    policy = load_default_policy() if policy_name == "default" else load_policy(policy_name)
     config = SimConfig.resolve(policy.sim_config)
     rows = []
     for kind in list_scenarios():
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit code."""
     parser = argparse.ArgumentParser(prog="drlplan bench route", description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output folder for route.json and route.md")
-    parser.add_argument("--policy", default="default", help="policy file (default: the shipped policy)")
+    parser.add_argument("--policy", default="default", help="policy file .npz (default: the shipped policy)")
     parser.add_argument("--seeds", type=int, default=50, help="scenarios per kind")
     parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--difficulty", default="medium", choices=("easy", "medium", "hard"))

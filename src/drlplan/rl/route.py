@@ -80,7 +80,9 @@ def policy_route(grid: OccupancyGrid, start, goal, policy, config: SimConfig | d
                  scenarios=[Scenario("route", grid, start, goal, car)])
     sim.seed(list(range(len(ends))))
     obs = sim.place(list(range(len(ends))), [e[0] for e in ends], [e[1] for e in ends], 0).copy()
-    trails = [[sim.pose[i, :2].copy()] for i in range(len(ends))]
+    trails = np.zeros((len(ends), steps + 1, 2))  # positions driven; car i has sizes[i] of them
+    trails[:, 0] = sim.pose[:, :2]
+    sizes = [1] * len(ends)
     driving = [not sim.collided[i] for i in range(len(ends))]
     half_width = car.width / 2
     for k in range(1, steps + 1):
@@ -91,36 +93,37 @@ def policy_route(grid: OccupancyGrid, start, goal, policy, config: SimConfig | d
             if sim.collided[i]:
                 driving[i] = False
                 continue
-            trails[i].append(sim.pose[i, :2].copy())
+            trails[i, sizes[i]] = sim.pose[i, :2]
+            sizes[i] += 1
             if sim.reached[i]:
-                route = np.array(trails[i] + [np.array(ends[i][1][:2])])
-                return _done(route if i == 0 else route[::-1], False, k, trails)
+                route = np.vstack([trails[i, :sizes[i]], ends[i][1][:2]])
+                return _done(route if i == 0 else route[::-1], False, k, trails, sizes)
         if len(ends) == 2:
-            route = _join(grid, trails, driving, radius, half_width)
+            route = _join(grid, [trails[i, :sizes[i]] for i in (0, 1)], driving, radius, half_width)
             if route is not None:
-                return _done(route, True, k, trails)
+                return _done(route, True, k, trails, sizes)
         if not any(driving):
             break
-    return PolicyRoute("failed", None, False, k, tuple(np.array(t) for t in trails))
+    return PolicyRoute("failed", None, False, k, tuple(trails[i, :sizes[i]].copy() for i in range(len(ends))))
 
 
-def _join(grid: OccupancyGrid, trails: list[list[np.ndarray]], driving: list[bool], radius: float,
+def _join(grid: OccupancyGrid, trails: list[np.ndarray], driving: list[bool], radius: float,
           clearance: float) -> np.ndarray | None:
     """The joined route if the newest point of a driving car is near the other car's trail, else None."""
     for i in (0, 1):
         if not driving[i]:
             continue
-        head, other = trails[i][-1], np.array(trails[1 - i])
+        head, other = trails[i][-1], trails[1 - i]
         gaps = np.hypot(other[:, 0] - head[0], other[:, 1] - head[1])
         for j in np.argsort(gaps):
             if gaps[j] > radius:
                 break
             if segment_is_clear(grid, head, other[j], clearance):
                 if i == 0:
-                    return np.vstack([np.array(trails[0]), other[j::-1]])
-                return np.vstack([other[:j + 1], np.array(trails[1])[::-1]])
+                    return np.vstack([trails[0], other[j::-1]])
+                return np.vstack([other[:j + 1], trails[1][::-1]])
     return None
 
 
-def _done(points: np.ndarray, joined: bool, steps: int, trails: list[list[np.ndarray]]) -> PolicyRoute:
-    return PolicyRoute("success", points, joined, steps, tuple(np.array(t) for t in trails))
+def _done(points: np.ndarray, joined: bool, steps: int, trails: np.ndarray, sizes: list[int]) -> PolicyRoute:
+    return PolicyRoute("success", points, joined, steps, tuple(trails[i, :n].copy() for i, n in enumerate(sizes)))
