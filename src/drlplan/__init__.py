@@ -5,10 +5,12 @@ Importing the package registers the Gymnasium environment ``drlplan/Nav-v0``.
 
 import os
 
-# numba's OpenMP threads spin while idle by default; beside other busy processes (a learner, other simulators)
-# every parallel kernel then waits for descheduled threads and runs several times slower. Passive waiting
-# costs microseconds. It must be set before the first parallel kernel runs; a user's own setting wins.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# numba's OpenMP threads: after a parallel kernel they spin for a short while (about 0.2 ms) and then sleep.
+# Waking sleeping threads costs about 80 us per kernel on a small VM, more than a whole simulator step of 256
+# robots on one core; spinning for ever steals the core from a learner or another process beside us. This
+# must be set before the first parallel kernel runs; a user's own OMP_WAIT_POLICY or GOMP_SPINCOUNT wins.
+if "OMP_WAIT_POLICY" not in os.environ:
+    os.environ.setdefault("GOMP_SPINCOUNT", "30000")
 
 from drlplan.errors import InputError  # noqa: E402
 from drlplan.rl.registration import register_envs  # noqa: E402

@@ -9,7 +9,7 @@ same run. Every env gets the same random actions (uniform, seeded) and autoreset
 five timed windows of at least ``--seconds`` after a warm-up, the three set-ups taking turns window by window.
 ``SyncVectorEnv`` steps its envs one after the other on one core; "ratio (1 thread)" compares per core. Torch
 is not used; its threads are pinned to one so that nothing else competes for the cores. The OpenMP wait
-policy (passive unless set, see :mod:`drlplan.rl.sim`) is reported.
+settings (a short spin unless set, see :mod:`drlplan`) are reported.
 
 Lidar accuracy: ranges of the simulator's ray caster against the brute-force reference
 (:func:`drlplan.rl.lidar.reference_ranges`, every ray against every obstacle square) from random poses on every
@@ -161,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     table = _table(rows, threads, lidar, args.beams)
     payload = {"benchmark": "sim", "beams": args.beams, "seconds": args.seconds, "rows": rows, "lidar": lidar,
                "numba_threads": threads, "numba_threading_layer": numba.threading_layer(),
-               "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"), "torch_threads": torch_threads,
+               "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+               "gomp_spincount": os.environ.get("GOMP_SPINCOUNT"), "torch_threads": torch_threads,
                "versions": _versions()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
