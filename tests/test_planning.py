@@ -92,7 +92,7 @@ def test_bridge_reaches_its_target_exactly():
     pr = planner._initial_state((1.0, 1.0, 0.0), (6.0, 4.0, 2.0))["pr"]
     a, b = (1.2, 1.5, 0.3), (3.0, 2.4, -2.5)
     ok, cost, n, types, lengths = core.shot(*a, *b, planner.radius, True, pr, planner.checker.arrays,
-                                            planner.checker.scalars, np.empty((4, 2)), 0.0, 0.0)
+                                            planner.checker.scalars, np.empty((4, 2)), 0.0, 0.0, np.inf)
     assert ok
     path = reeds_shepp_path(a, b, planner.radius)
     assert np.allclose(path.end, b, atol=1e-9)
@@ -109,6 +109,11 @@ def test_bridge_reaches_its_target_exactly():
         dirs.append(math.copysign(1, length))
     by_hand += planner.radius * sum(1 for u, v in zip(dirs, dirs[1:]) if u != v)
     assert cost == pytest.approx(by_hand, rel=1e-12)
+    # A cost bound at or below the curve's cost refuses it; one just above lets it through.
+    args = (*a, *b, planner.radius, True, pr, planner.checker.arrays, planner.checker.scalars, np.empty((4, 2)),
+            0.0, 0.0)
+    assert not core.shot(*args, cost)[0]
+    assert core.shot(*args, cost * (1 + 1e-9))[0]
 
 
 def test_quality_score_by_hand():
@@ -176,6 +181,15 @@ def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
     assert stop.stats["expansions"] == stop.stats["first_solution_expansions"]
 
 
+def test_a_bridge_partner_rests_between_tries():
+    scn = make_scenario("parking", 1)
+    every_time = TwoWayHybridAStar(scn.grid, scn.vehicle, bridge_retry_interval=0).plan(scn.start, scn.goal)
+    resting = TwoWayHybridAStar(scn.grid, scn.vehicle, bridge_retry_interval=50).plan(scn.start, scn.goal)
+    assert every_time.success and resting.success
+    per_expansion = [r.stats["bridge_shots"] / r.stats["expansions"] for r in (every_time, resting)]
+    assert per_expansion[1] < 0.8 * per_expansion[0], per_expansion
+
+
 @pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
 def test_two_way_needs_fewer_expansions_in_a_pocket_and_solves_others(name):
     scn = make_scenario(name, 1)
@@ -228,6 +242,7 @@ def test_bad_endpoints(start, words):
     ({"minimum_turning_radius": 0.1}, "minimum_turning_radius"), ({"change_penalty": -0.5}, "change_penalty"),
     ({"max_planning_time": 0}, "max_planning_time"), ({"motion_model_for_search": "HOVER"}, "motion_model"),
     ({"candidate_gap_tolerance": -0.1}, "candidate_gap_tolerance"),
+    ({"bridge_retry_interval": -1}, "bridge_retry_interval"),
 ])
 def test_bad_parameters_name_the_parameter(override, name):
     with pytest.raises(InputError, match=name):

@@ -210,7 +210,7 @@ class HybridAStar:
         pr[core.P_RATIO], pr[core.P_MAXSHOT] = p.analytic_expansion_ratio, p.analytic_expansion_max_length
         pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
         pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
-        pr[core.P_GAP] = p.candidate_gap_tolerance
+        pr[core.P_GAP], pr[core.P_RETRY] = p.candidate_gap_tolerance, p.bridge_retry_interval
         pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
         pr[core.P_HOFF] = self.centre_offset
         pr[core.P_SHARE] = p.goal_tree_share if p.goal_tree_share is not None else (
@@ -229,7 +229,7 @@ class HybridAStar:
                 sx, sy = self._centre(start)
                 pr[core.P_D0START] = state["field"].distance(int(math.floor((sx - g.origin[0]) / self.res2d)),
                                                              int(math.floor((sy - g.origin[1]) / self.res2d)))
-            nodes[t, 0] = (pose[0], pose[1], pose[2], 0.0, h, -1, -1, key, 0.0)
+            nodes[t, 0] = (pose[0], pose[1], pose[2], 0.0, h, -1, -1, key, 0.0, 0.0)
             state["tc"][t, core.T_NODES] = 1
             state["visited"][t][key] = 0
             if t == 0 or self.two_way:

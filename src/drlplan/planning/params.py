@@ -71,11 +71,13 @@ class PlannerParams:
     candidate_gap_tolerance: float = 0.1
     bridge_radius: float | None = None  # m; other-tree nodes this close are bridge partners; None: 4 radii
     bridge_tries: int = 3  # nearest partners tried per expansion
+    bridge_retry_interval: int = 8  # expansions before a partner is tried again (a shot from a parent's
+    # child to the same partner mostly fails as the parent's did)
     # Fraction of expansions given to the goal tree after a short probe; None: decided per problem, high when
     # the goal is locally compressed (most car-length moves out of it collide), low otherwise.
     goal_tree_share: float | None = None
     compressed_goal_share: float = 0.5  # the automatic share at a compressed goal ...
-    open_goal_share: float = 0.05  # ... and elsewhere
+    open_goal_share: float = 0.02  # ... and elsewhere
     # --- candidate quality score: length + w_rev*reverse + w_cusp*cusps + w_curv*mean|k|*R ... ---
     score_reverse_weight: float = 1.0  # per metre driven backwards (on top of its length)
     score_cusp_weight: float | None = None  # per cusp; None: the turning radius
@@ -113,7 +115,7 @@ def validate(p: PlannerParams) -> None:
         raise _bad("motion_model_for_search", f"must be one of {', '.join(MOTION_MODELS)}",
                    p.motion_model_for_search)
     ints = {"angle_quantization_bins": 4, "steering_bins": 1, "max_iterations": 1, "max_candidates": 1,
-            "bridge_tries": 1}
+            "bridge_tries": 1, "bridge_retry_interval": 0}
     for name, low in ints.items():
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -161,7 +163,8 @@ def params_from_mapping(doc: dict, where: str) -> PlannerParams:
     if unknown:
         raise InputError(f"{where}: unknown planner parameter(s) {', '.join(unknown)}")
     values = dict(doc)
-    for name in ("angle_quantization_bins", "steering_bins", "max_iterations", "max_candidates", "bridge_tries"):
+    for name in ("angle_quantization_bins", "steering_bins", "max_iterations", "max_candidates", "bridge_tries",
+                 "bridge_retry_interval"):
         if isinstance(values.get(name), float) and values[name].is_integer():
             values[name] = int(values[name])
     try:

@@ -26,8 +26,9 @@ from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
-NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY, NLEN = range(9)  # NLEN: length driven from the root
-NODE_FIELDS = 9
+# NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
+NX, NY, NTH, NG, NH, NPARENT, NPRIM, NKEY, NLEN, NTRIED = range(10)
+NODE_FIELDS = 10
 # Per-tree counters.
 T_NODES, T_HEAP, T_EXPANDED, T_SINCE_SHOT, T_BEST = range(5)
 TREE_COUNTERS = 5
@@ -36,14 +37,16 @@ G_EXPANSIONS, G_CANDIDATES, G_FIRST, G_SHOTS, G_BRIDGE_SHOTS = range(5)
 GLOBAL_COUNTERS = 5
 # Scalar parameters (``params`` array).
 (P_REV, P_NONSTRAIGHT, P_CHANGE, P_CUSP, P_COSTPEN, P_CLEARSCALE, P_RATIO, P_MAXSHOT, P_TOL, P_YAWTOL,
- P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE, P_D0START, P_GAP) = range(20)
-N_PARAMS = 20
+ P_BRIDGE_R, P_FACTOR, P_MAXITER, P_STEP, P_TRIES, P_HOFF, P_PROBE, P_SHARE, P_D0START, P_GAP,
+ P_RETRY) = range(21)
+N_PARAMS = 21
 # Candidate fields.
 C_NODE0, C_NODE1, C_COST, C_NSEG, C_FOUND, C_LEN = range(6)
 CANDIDATE_FIELDS = 6
 # Return codes of run_search.
 RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
 BUCKET_SLOTS = 8
+SHOT_STRIDE = 8  # poses apart in the coarse pass of a shot's collision check
 
 
 @njit(cache=True)
@@ -143,11 +146,12 @@ def _motion_cost(length, kappa, direction, prev_kappa, prev_dir, has_prev, pr):
 
 
 @njit(cache=True)
-def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_in, dir_out):
+def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_in, dir_out, max_cost):
     """Try the exact curve from pose a to pose b.
 
     Returns ``(ok, cost, n, types, lengths)``; ``dir_in`` / ``dir_out`` are the directions driven into a and
-    out of b (0: none), charged a cusp penalty when the curve changes gear against them.
+    out of b (0: none), charged a cusp penalty when the curve changes gear against them. A curve costing
+    ``max_cost`` or more is refused before its collision check.
     """
     x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
     types = np.zeros(5, dtype=np.int8)
@@ -176,19 +180,25 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
         prev_dir, prev_kappa, has_prev = d, kappa, True
     if dir_out != 0.0 and has_prev and dir_out != prev_dir:
         cost += pr[P_CUSP]
-    # Collision check along the curve, at most ``step`` metres apart.
+    if cost >= max_cost:
+        return False, np.inf, n, types, lengths
+    # Collision check along the curve, at most ``step`` metres apart: first every SHOT_STRIDE-th pose, then
+    # the rest, since most shots collide and a coarse pass finds that sooner.
     step = pr[P_STEP]
-    px, py, pth = ax, ay, ath
-    for i in range(n):
-        if lengths[i] == 0.0:
-            continue
-        seg = abs(lengths[i]) * radius
-        m = max(1, int(math.ceil(seg / step)))
-        for j in range(1, m + 1):
-            qx, qy, qth = advance_nb(px, py, pth, types[i], lengths[i] * (j / m), radius)
-            if _collides(qx, qy, qth, coll, cf, corners):
-                return False, np.inf, n, types, lengths
-        px, py, pth = advance_nb(px, py, pth, types[i], lengths[i], radius)
+    for coarse in (True, False):
+        px, py, pth = ax, ay, ath
+        for i in range(n):
+            if lengths[i] == 0.0:
+                continue
+            seg = abs(lengths[i]) * radius
+            m = max(1, int(math.ceil(seg / step)))
+            for j in range(1, m + 1):
+                if (j % SHOT_STRIDE == 0 or j == m) != coarse:
+                    continue
+                qx, qy, qth = advance_nb(px, py, pth, types[i], lengths[i] * (j / m), radius)
+                if _collides(qx, qy, qth, coll, cf, corners):
+                    return False, np.inf, n, types, lengths
+            px, py, pth = advance_nb(px, py, pth, types[i], lengths[i], radius)
     return True, cost, n, types, lengths
 
 
@@ -244,14 +254,15 @@ def _node_dir(nodes, t, i, prim_dir):
 
 @njit(cache=True)
 def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, coll, cf, corners,
-              cand, ctypes, clens, gc):
-    """Bridge node i of tree t with node j of the other tree; record a candidate when it is free."""
+              cand, ctypes, clens, gc, max_cost):
+    """Bridge node i of tree t with node j of the other tree; record a candidate when it is free and the
+    joined path costs less than ``max_cost``."""
     n0, n1 = (i, j) if t == 0 else (j, i)
     a = nodes[0, n0]
     b = nodes[1, n1]
     ok, cost, n, types, lengths = shot(a[NX], a[NY], a[NTH], b[NX], b[NY], b[NTH], radius, reverse, pr, coll,
                                        cf, corners, _node_dir(nodes, 0, n0, prim_dir),
-                                       _node_dir(nodes, 1, n1, prim_dir))
+                                       _node_dir(nodes, 1, n1, prim_dir), max_cost - a[NG] - b[NG])
     if start_goal_root:
         gc[G_SHOTS] += 1
     else:
@@ -267,7 +278,7 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
 
 @njit(cache=True)
 def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand, ctypes,
-            clens, gc):
+            clens, gc, best_j, best_d):
     """Try bridges from node i of tree t to the other tree's most promising recent nodes nearby."""
     ox, oy, _, _, _, _, bsize, bw, bh = grid
     x, y, th, g = nodes[t, i, NX], nodes[t, i, NY], nodes[t, i, NTH], nodes[t, i, NG]
@@ -278,8 +289,8 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
     bx = int(math.floor((x - ox) / bsize))
     by = int(math.floor((y - oy) / bsize))
     tries = int(pr[P_TRIES])
-    best_j = np.full(tries, -1, dtype=np.int64)
-    best_d = np.full(tries, np.inf)
+    best_j[:tries] = -1  # scratch: the nearest partners so far, nearest first
+    best_d[:tries] = np.inf
     for yy in range(max(by - 1, 0), min(by + 2, bh)):
         for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
             b = yy * bw + xx
@@ -290,6 +301,10 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
                 # A partner is close when the gap plus the heading mismatch (a misaligned bridge
                 # needs turns or cusps) is within the bridge radius; partners are ranked by that
                 # plus their cost to their root, a cheap estimate of the joined path's cost.
+                # A partner tried a moment ago (most likely from this node's parent) is left to rest.
+                tried = nodes[o, j, NTRIED]
+                if tried > 0.0 and gc[G_EXPANSIONS] - tried < pr[P_RETRY]:
+                    continue
                 d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) \
                     + radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th))
                 if d > pr[P_BRIDGE_R]:
@@ -310,8 +325,9 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
     for k in range(tries):
         if best_j[k] < 0:
             break
+        nodes[o, best_j[k], NTRIED] = gc[G_EXPANSIONS] + 1.0
         _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, cand,
-                  ctypes, clens, gc)
+                  ctypes, clens, gc, best_cost)
 
 
 @njit(cache=True)
@@ -322,6 +338,8 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     ITERATION_LIMIT."""
     ox, oy, cell, gw, gh, bins, bsize, bw, bh = grid
     corners = np.empty((4, 2))
+    best_j = np.empty(BUCKET_SLOTS, dtype=np.int64)
+    best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
     max_iter = pr[P_MAXITER]
     for _ in range(chunk):
@@ -360,10 +378,10 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
         if tc[t, T_SINCE_SHOT] >= max(1.0, math.floor(h_cells / max(pr[P_RATIO], 1e-9))):
             tc[t, T_SINCE_SHOT] = 0
             _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, cand, ctypes,
-                      clens, gc)
+                      clens, gc, np.inf)
         if two_way:
             _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand,
-                    ctypes, clens, gc)
+                    ctypes, clens, gc, best_j, best_d)
         # Successors.
         p_in = int(node[NPRIM])
         has_prev = p_in >= 0
@@ -406,6 +424,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             nodes[t, k, NX], nodes[t, k, NY], nodes[t, k, NTH] = nx, ny, nth
             nodes[t, k, NG], nodes[t, k, NH], nodes[t, k, NPARENT] = ng, h, i
             nodes[t, k, NPRIM], nodes[t, k, NKEY], nodes[t, k, NLEN] = p, nkey, node[NLEN] + prim_len
+            nodes[t, k, NTRIED] = 0.0
             closed[t, k] = False
             tc[t, T_NODES] = k + 1
             visited[nkey] = k

@@ -57,8 +57,9 @@ def _shortcuts(path, anchors, cum, radius, reverse, pr, coll, cf):
             dir_in = path[ia - 1, 3] if ia > 0 else 0.0
             dir_out = path[ib + 1, 3] if ib + 1 < path.shape[0] else 0.0
             ok, cost, n, ty, le = shot(path[ia, 0], path[ia, 1], path[ia, 2], path[ib, 0], path[ib, 1],
-                                       path[ib, 2], radius, reverse, pr, coll, cf, corners, dir_in, dir_out)
-            if ok and cost < cum[ib] - cum[ia] - 1e-9:
+                                       path[ib, 2], radius, reverse, pr, coll, cf, corners, dir_in, dir_out,
+                                       cum[ib] - cum[ia] - 1e-9)
+            if ok:
                 spans[count, 0], spans[count, 1] = ia, ib
                 types[count], lengths[count], nseg[count] = ty, le, n
                 count += 1
