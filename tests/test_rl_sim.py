@@ -95,6 +95,14 @@ def test_actions_are_clipped_and_forward_only_maps_the_full_range():
     for throttle, speed in ((-1.0, 0.2), (0.0, 0.2 + (CAR.max_speed - 0.2) / 2), (1.0, CAR.max_speed)):
         crawl.step(np.array([[throttle, 0.0]]))
         assert crawl.speed[0] == pytest.approx(speed)
+    # With reverse, min_speed keeps the car moving in either gear: the sign of a[0] picks the gear.
+    both = open_sim(1, min_speed=0.2)
+    both.place([0], [(5.0, 5.0, 0.0)], [(8.0, 8.0, 0.0)], 0)
+    for throttle, speed in ((-1.0, -CAR.max_reverse_speed), (-1e-9, -0.2), (0.0, 0.2),
+                            (0.5, 0.2 + (CAR.max_speed - 0.2) / 2), (1.0, CAR.max_speed)):
+        both.step(np.array([[throttle, 0.0]]))
+        assert both.speed[0] == pytest.approx(speed)
+        assert throttle_for(both.config, speed) == pytest.approx(throttle, abs=1e-8)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
@@ -303,7 +311,7 @@ def test_success_curriculum_promotes_and_drives_the_simulator():
     ("lidar_dropout", 1.5, "lidar_dropout"), ("difficulty", "extreme", "difficulty"),
     ("tasks", ["open", "volcano"], "tasks.*volcano"), ("vehicle", "tank", "vehicle"),
     ("max_steps", 2.5, "max_steps"), ("allow_reverse", "yes", "allow_reverse"), ("reward", 3, "reward"),
-    ("min_speed", 0.2, "min_speed"), ("min_speed", math.inf, "min_speed")])
+    ("min_speed", -0.2, "min_speed"), ("min_speed", 0.75, "min_speed"), ("min_speed", math.inf, "min_speed")])
 def test_invalid_config_values_name_the_field(field, value, message):
     with pytest.raises(InputError, match=message):
         SimConfig.from_dict({field: value})

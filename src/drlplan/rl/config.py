@@ -33,7 +33,7 @@ class SimConfig:
     # --- car and actions
     vehicle: str = "default"  # vehicle preset name (drlplan.vehicle.PRESETS)
     allow_reverse: bool = True  # action[0] < 0 drives backwards (up to the vehicle's max_reverse_speed)
-    min_speed: float = 0.0  # m/s, forward-only cars (allow_reverse=false): the speed at action[0] = -1
+    min_speed: float = 0.0  # m/s, the slowest a car drives: it never stops (see drlplan.rl.sim for the scaling)
     # --- lidar (360 degrees, beam 0 along the heading, counter-clockwise)
     beams: int = 36  # number of beams
     lidar_range: float = 10.0  # m, maximum range (paper's sensor: 25 m)
@@ -69,9 +69,8 @@ class SimConfig:
         if not isinstance(self.allow_reverse, bool):
             raise InputError(f"sim config: allow_reverse must be true or false, got {self.allow_reverse!r}")
         _number("min_speed", self.min_speed)
-        if self.min_speed < 0 or (self.allow_reverse and self.min_speed != 0):
-            raise InputError(f"sim config: min_speed must be >= 0, and 0 unless allow_reverse is false, "
-                             f"got {self.min_speed}")
+        if self.min_speed < 0:
+            raise InputError(f"sim config: min_speed must be >= 0, got {self.min_speed}")
         if self.lidar_offset is not None:
             _number("lidar_offset", self.lidar_offset)
         if not isinstance(self.vehicle, str):
@@ -80,9 +79,10 @@ class SimConfig:
             car = get_vehicle(self.vehicle)
         except InputError as exc:
             raise InputError(f"sim config: vehicle: {exc}") from None
-        if self.min_speed > car.max_speed:
-            raise InputError(f"sim config: min_speed {self.min_speed} exceeds the vehicle's max_speed "
-                             f"{car.max_speed}")
+        top = min(car.max_speed, car.max_reverse_speed) if self.allow_reverse else car.max_speed
+        if self.min_speed > top:
+            raise InputError(f"sim config: min_speed {self.min_speed} exceeds the vehicle's "
+                             f"{'max_speed or max_reverse_speed' if self.allow_reverse else 'max_speed'} {top}")
         tasks = (self.tasks,) if isinstance(self.tasks, str) else self.tasks
         if not isinstance(tasks, (list, tuple)) or not tasks or not all(isinstance(t, str) for t in tasks):
             raise InputError(f"sim config: tasks must be a non-empty list of scenario names, got {self.tasks!r}")

@@ -7,9 +7,11 @@ its tasks and its lidar noise from its own counter-based random stream, and ther
 trajectory whether it is simulated alone or among thousands.
 
 **Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``), held for one step ``dt``:
-``a[0]`` is the speed, ``a[0] * max_speed`` forward and ``a[0] * max_reverse_speed`` backwards (with
-``allow_reverse=False``, ``min_speed + (a[0] + 1) / 2 * (max_speed - min_speed)``); ``a[1] * max_steer`` is the
-steering angle. :func:`throttle_for` gives the ``a[0]`` of a speed.
+``a[0]`` is the speed, ``min_speed + a[0] * (max_speed - min_speed)`` forward for ``a[0] >= 0`` and
+``-(min_speed - a[0] * (max_reverse_speed - min_speed))`` backwards for ``a[0] < 0`` (with the default
+``min_speed = 0``: ``a[0] * max_speed`` and ``a[0] * max_reverse_speed``); with ``allow_reverse=False`` the
+whole range drives forward, ``min_speed + (a[0] + 1) / 2 * (max_speed - min_speed)``. ``a[1] * max_steer`` is
+the steering angle. :func:`throttle_for` gives the ``a[0]`` of a speed.
 
 **Observation** ``(N, beams + 5)`` float32, per robot::
 
@@ -66,12 +68,15 @@ class SimStep(NamedTuple):
 def throttle_for(config: SimConfig, speed):
     """The action ``a[0]`` that drives at ``speed`` (m/s, clipped to the speed range): the inverse of the
     speed scaling in the module docstring."""
-    car = config.car
+    car, low = config.car, config.min_speed
     if not config.allow_reverse:
-        speed = np.clip(speed, config.min_speed, car.max_speed)
-        return 2.0 * (speed - config.min_speed) / (car.max_speed - config.min_speed) - 1.0
-    speed = np.clip(speed, -car.max_reverse_speed, car.max_speed)
-    return np.where(speed >= 0.0, speed / car.max_speed, speed / car.max_reverse_speed)
+        speed = np.clip(speed, low, car.max_speed)
+        return 2.0 * (speed - low) / (car.max_speed - low) - 1.0
+    speed = np.asarray(speed, dtype=np.float64)
+    forward = np.clip(speed, low, car.max_speed)  # speeds slower than min_speed round to it
+    backward = np.clip(-speed, low, car.max_reverse_speed)
+    return np.where(speed >= 0.0, (forward - low) / (car.max_speed - low),
+                    -(backward - low) / (car.max_reverse_speed - low))
 
 
 # What the kernel does to a robot (its entry in the ``modes`` array).
@@ -101,9 +106,9 @@ def _update_one(i, modes, actions, state, maps, car, sensor, tasks, rules, out):
         if not reverse:
             speed[i] = min_speed + (throttle + 1.0) / 2.0 * (max_speed - min_speed)
         elif throttle >= 0.0:
-            speed[i] = throttle * max_speed
+            speed[i] = min_speed + throttle * (max_speed - min_speed)
         else:
-            speed[i] = throttle * max_reverse
+            speed[i] = -min_speed + throttle * (max_reverse - min_speed)
         steer[i] = min(max(actions[i, 1], -1.0), 1.0) * max_steer
         steps[i] += 1
         x, y, th = bicycle_arc_nb(pose[i, 0], pose[i, 1], pose[i, 2], speed[i], steer[i], dt, wheelbase)
