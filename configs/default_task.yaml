@@ -1,13 +1,15 @@
 # PSAC on the default navigation task: a forward-only car (it always drives, at 0.3 to 1 m/s) crossing
-# cluttered fields of random boxes (medium difficulty, a pool of 200 maps, half the tasks random start/goal
-# pairs), 72-beam lidar, the paper's reward (eq. 4). Used to train the shipped policy:
+# cluttered fields of random boxes (easy difficulty: 8 % of the field covered; a pool of 200 maps; half the
+# tasks random start/goal pairs at least 4 m apart), a 72-beam lidar read out to 4 m, the paper's reward
+# (eq. 4). Used to train the shipped policy:
 #   drlplan train --config configs/default_task.yaml --run-dir runs/default_task
 total_steps: 3000000
 max_minutes: 20
 seed: 0
 torch_threads: 1
 numba_threads: 1
-sim: {tasks: [clutter], allow_reverse: false, min_speed: 0.3, beams: 72, map_pool_size: 200}
+sim: {tasks: [clutter], difficulty: easy, task_min_distance: 4.0, lidar_range: 4.0, allow_reverse: false,
+      min_speed: 0.3, beams: 72, map_pool_size: 200}
 num_envs: 32
 parallel: true
 bidirectional: true
