@@ -28,8 +28,8 @@ SECTIONS = [
                          "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
     ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum`: RL-Zoo settings, 20k steps, 3 seeds, "
                         "SB3's SAC in the same run."),
-    ("train.md", "**Training ablation** — `drlplan bench train --minutes 6 --eval-minutes 2`: wall-clock to 90 % "
-                 "success on the default task (each arm capped at 6 minutes in this run)."),
+    ("train.md", "**Training ablation** — `drlplan bench train --minutes 15 --eval-minutes 1`: wall-clock to 90 % "
+                 "success on the default task (each arm capped at 15 minutes, evaluated every training minute)."),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
