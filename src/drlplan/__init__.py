@@ -6,8 +6,8 @@ Importing the package registers the Gymnasium environment ``drlplan/Nav-v0``.
 import os
 
 # numba's OpenMP threads: after a parallel kernel they spin for a short while (about 0.2 ms) and then sleep.
-# Waking sleeping threads costs about 80 us per kernel on a small VM, more than a whole simulator step of 256
-# robots on one core; spinning for ever steals the core from a learner or another process beside us. This
+# Waking sleeping threads costs about 80 us per kernel on a small VM (a fifth of a simulator step of 256
+# robots on two threads); spinning for ever steals the core from a learner or another process beside us. This
 # must be set before the first parallel kernel runs; a user's own OMP_WAIT_POLICY or GOMP_SPINCOUNT wins.
 if "OMP_WAIT_POLICY" not in os.environ:
     os.environ.setdefault("GOMP_SPINCOUNT", "30000")
