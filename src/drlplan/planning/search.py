@@ -298,13 +298,13 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
                 j = buckets[o, b, s]
                 if j == 0:
                     continue  # the root is the analytic expansion's business
-                # A partner is close when the gap plus the heading mismatch (a misaligned bridge
-                # needs turns or cusps) is within the bridge radius; partners are ranked by that
-                # plus their cost to their root, a cheap estimate of the joined path's cost.
                 # A partner tried a moment ago (most likely from this node's parent) is left to rest.
                 tried = nodes[o, j, NTRIED]
                 if tried > 0.0 and gc[G_EXPANSIONS] - tried < pr[P_RETRY]:
                     continue
+                # A partner is close when the gap plus the heading mismatch (a misaligned bridge
+                # needs turns or cusps) is within the bridge radius; partners are ranked by that
+                # plus their cost to their root, a cheap estimate of the joined path's cost.
                 d = math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) \
                     + radius * abs(wrap_angle_nb(nodes[o, j, NTH] - th))
                 if d > pr[P_BRIDGE_R]:
