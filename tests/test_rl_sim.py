@@ -12,7 +12,7 @@ from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
 from drlplan.rl.sim import PARALLEL_MIN_ROBOTS, NavSim, throttle_for
 from drlplan.vehicle import bicycle_arc_nb
-from drlplan.rl.tasks import SuccessCurriculum, scenario_pool
+from drlplan.rl.tasks import SuccessCurriculum, scenario_pool, start_has_room
 from drlplan.vehicle import bicycle_derivative, bicycle_step, get_vehicle
 from drlplan.world.collision import exact_collides_cells
 from drlplan.world.grid import OccupancyGrid
@@ -172,6 +172,18 @@ def test_pool_cycles_scenarios_and_seeds():
     assert NavSim(2, cfg).maps is NavSim(3, cfg).maps  # the packed pool is shared
 
 
+def test_pool_skips_scenarios_whose_start_leaves_a_forward_only_car_no_room():
+    # Pocket starts often face the back wall: a car that cannot reverse or stop could not avoid it.
+    plain = [make_scenario("pocket", seed, CAR, "easy") for seed in range(12)]
+    stuck = [s.seed for s in plain if not start_has_room(s, allow_reverse=False)]
+    assert stuck and all(start_has_room(s, allow_reverse=True) for s in plain)
+    forward = scenario_pool(("pocket",), "easy", CAR, 8, 0, allow_reverse=False)
+    assert all(start_has_room(s, allow_reverse=False) for s in forward)
+    seeds = [s.seed for s in forward]
+    assert seeds == sorted(seeds) and not set(seeds) & set(stuck) and seeds[-1] >= 8
+    assert [s.seed for s in scenario_pool(("pocket",), "easy", CAR, 8, 0, allow_reverse=True)] == list(range(8))
+
+
 def test_random_tasks_are_valid_problems_and_scenario_tasks_are_the_scenarios():
     cfg = SimConfig(tasks=("clutter", "maze", "parking"), map_pool_size=3, random_task_prob=0.7,
                     task_min_distance=1.5)
@@ -277,10 +289,11 @@ def test_set_difficulty_switches_the_pool_for_new_episodes():
     medium = sim.map_index[2:].copy()
     sim.set_difficulty("hard")
     sim.reset([0, 1])
-    hard = scenario_pool(("maze",), "hard", CAR, 2, 0)
+    hard = scenario_pool(("maze",), "hard", CAR, 2, 0, cfg.allow_reverse)
     assert all(sim.maps.scenarios[m] in hard for m in sim.map_index[:2])
     assert np.array_equal(sim.map_index[2:], medium)  # running episodes keep their maps
-    assert sim.maps.scenarios[medium[0]].grid is scenario_pool(("maze",), "medium", CAR, 2, 0)[medium[0]].grid
+    assert sim.maps.scenarios[medium[0]].grid is scenario_pool(("maze",), "medium", CAR, 2, 0,
+                                                                 cfg.allow_reverse)[medium[0]].grid
     with pytest.raises(InputError, match="difficulty"):
         sim.set_difficulty("insane")
     with pytest.raises(InputError, match="own scenarios"):

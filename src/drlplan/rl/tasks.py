@@ -1,9 +1,11 @@
 """Tasks for the simulator: which map each robot drives on, from where to where, and how hard.
 
 **Map pool.** Generating a scenario takes milliseconds, so the simulator does not make one per episode: for each
-difficulty it generates a pool of ``map_pool_size`` built-in scenarios once (map ``k`` is scenario
-``tasks[k % len(tasks)]`` with seed ``map_seed + k // len(tasks)``) and packs their grids into flat arrays for
-the kernels (:class:`MapStack`). Pools are cached per process, so many environments share one copy.
+difficulty it generates a pool of ``map_pool_size`` built-in scenarios once and packs their grids into flat
+arrays for the kernels (:class:`MapStack`). Map ``k`` is of kind ``tasks[k % len(tasks)]``; each kind takes
+its seeds in turn from ``map_seed`` on, skipping a seed whose own start leaves the car no room to drive away
+(the rule of random starts below, with the configured gears). Pools are cached per process, so many
+environments share one copy.
 
 **Episode draws.** At every reset a robot draws, from its own counter-based random stream (a hash of its seed,
 its episode number and a draw index, so the draw does not depend on the other robots), a map of the current
@@ -38,6 +40,8 @@ from drlplan.world.scenarios import DIFFICULTIES, SAFETY_FRACTION, Scenario, fre
 
 #: Random start (and then goal) poses drawn per episode before falling back to the scenario's own task.
 MAX_POSE_DRAWS = 64
+#: Seeds of one scenario kind tried in a row for a start with room before the pool gives up.
+MAX_SEED_SKIPS = 100
 
 # Streams of the counter-based generator: each kind of draw has its own.
 STREAM_TASK = 1
@@ -73,11 +77,38 @@ def counter_uniform(key, stream, a, b):
 
 
 @lru_cache(maxsize=32)
-def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, size: int,
-                  map_seed: int) -> tuple[Scenario, ...]:
-    """The pool of built-in scenarios for one difficulty (see the module docstring; cached)."""
-    return tuple(make_scenario(tasks[k % len(tasks)], map_seed + k // len(tasks), vehicle, difficulty)
-                 for k in range(size))
+def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, size: int, map_seed: int,
+                  allow_reverse: bool = True) -> tuple[Scenario, ...]:
+    """The pool of built-in scenarios for one difficulty (see the module docstring; cached): map ``k`` is the
+    next seed of kind ``tasks[k % len(tasks)]`` whose own start leaves the car room to drive away."""
+    next_seed = dict.fromkeys(tasks, map_seed)
+    pool = []
+    for k in range(size):
+        kind = tasks[k % len(tasks)]
+        for _ in range(MAX_SEED_SKIPS):
+            scenario = make_scenario(kind, next_seed[kind], vehicle, difficulty)
+            next_seed[kind] += 1
+            if start_has_room(scenario, allow_reverse):
+                break
+        else:
+            raise InputError(f"no '{kind}' scenario at {difficulty} difficulty in {MAX_SEED_SKIPS} seeds from "
+                             f"{next_seed[kind] - MAX_SEED_SKIPS} leaves the car room to drive away from its start")
+        pool.append(scenario)
+    return tuple(pool)
+
+
+def start_has_room(scenario: Scenario, allow_reverse: bool) -> bool:
+    """Whether the car can drive away from the scenario's start (the rule random starts follow, see the
+    module docstring)."""
+    car, grid = scenario.vehicle, scenario.grid
+    return bool(_has_room(np.asarray(scenario.start, dtype=np.float64), grid.obstacles, grid.resolution,
+                          grid.origin[0], grid.origin[1], spawn_geometry(car), np.empty((4, 2)), car.wheelbase,
+                          car.max_steer, allow_reverse, drive_away_length(car)))
+
+
+def drive_away_length(vehicle: Vehicle) -> float:
+    """How far a start must leave room to drive (m): a quarter turn at full lock."""
+    return 0.5 * math.pi * vehicle.min_turning_radius
 
 
 class MapStack:
@@ -204,8 +235,8 @@ def task_args(active: np.ndarray, random_prob: float, min_distance: float, vehic
     """The arrays :func:`draw_task_nb` takes: the maps to draw from, the draw settings, the car's grown
     footprint and the scenarios' own tasks."""
     shift = (vehicle.front - vehicle.rear_overhang) / 2  # rear axle to footprint centre
-    room = 0.5 * math.pi * vehicle.min_turning_radius  # a quarter turn
-    settings = [random_prob, min_distance, shift, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse), room]
+    settings = [random_prob, min_distance, shift, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse),
+                drive_away_length(vehicle)]
     return (np.asarray(active, dtype=np.int64), np.array(settings), spawn_geometry(vehicle), stack.tasks)
 
 
