@@ -324,7 +324,8 @@ def test_success_curriculum_promotes_and_drives_the_simulator():
     ("lidar_dropout", 1.5, "lidar_dropout"), ("difficulty", "extreme", "difficulty"),
     ("tasks", ["open", "volcano"], "tasks.*volcano"), ("vehicle", "tank", "vehicle"),
     ("max_steps", 2.5, "max_steps"), ("allow_reverse", "yes", "allow_reverse"), ("reward", 3, "reward"),
-    ("min_speed", -0.2, "min_speed"), ("min_speed", 0.75, "min_speed"), ("min_speed", math.inf, "min_speed")])
+    ("min_speed", -0.2, "min_speed"), ("min_speed", 0.75, "min_speed"), ("min_speed", 0.5, "below"),
+    ("min_speed", math.inf, "min_speed")])
 def test_invalid_config_values_name_the_field(field, value, message):
     with pytest.raises(InputError, match=message):
         SimConfig.from_dict({field: value})

@@ -80,9 +80,9 @@ class SimConfig:
         except InputError as exc:
             raise InputError(f"sim config: vehicle: {exc}") from None
         top = min(car.max_speed, car.max_reverse_speed) if self.allow_reverse else car.max_speed
-        if self.min_speed > top:
-            raise InputError(f"sim config: min_speed {self.min_speed} exceeds the vehicle's "
-                             f"{'max_speed or max_reverse_speed' if self.allow_reverse else 'max_speed'} {top}")
+        if self.min_speed >= top:  # the throttle then has no speed range left to scale
+            raise InputError(f"sim config: min_speed {self.min_speed} must be below the vehicle's "
+                             f"{'max_speed and max_reverse_speed' if self.allow_reverse else 'max_speed'} {top}")
         tasks = (self.tasks,) if isinstance(self.tasks, str) else self.tasks
         if not isinstance(tasks, (list, tuple)) or not tasks or not all(isinstance(t, str) for t in tasks):
             raise InputError(f"sim config: tasks must be a non-empty list of scenario names, got {self.tasks!r}")
