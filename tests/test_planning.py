@@ -190,6 +190,26 @@ def test_a_bridge_partner_rests_between_tries():
     assert per_expansion[1] < 0.8 * per_expansion[0], per_expansion
 
 
+def test_a_goal_boxed_in_on_the_lattice_is_reached_on_a_finer_one(data_dir):
+    # TPCAP Case 7: a slot 0.5 m longer than the car. From the goal only one primitive of the default lattice is
+    # free, so the goal tree dies within a few expansions; the car gets out by shuffling a few centimetres at a time.
+    from drlplan.planning.problem import load_problem
+    from drlplan.world.collision import exact_collides_polygons
+
+    case = load_problem(str(data_dir / "tpcap/Case7.csv"))
+    coarse = TwoWayHybridAStar(case.grid, case.vehicle, trapped_refinement=1, max_planning_time=1.0)
+    assert not coarse.plan(case.start, case.goal).success
+    result = TwoWayHybridAStar(case.grid, case.vehicle).plan(case.start, case.goal)
+    assert result.success, result.stats
+    refined = result.stats["refined"]
+    assert refined["xy_resolution"] == pytest.approx(0.01) and refined["angle_quantization_bins"] == 1440
+    assert 0 < refined["coarse_expansions"] < result.stats["expansions"]
+    assert not exact_collides_polygons(case.grid.polygons, case.vehicle, result.path[:, :3]).any()
+    assert math.hypot(*(result.path[-1, :2] - case.goal[:2])) <= 0.01
+    assert abs(math.remainder(result.path[-1, 2] - case.goal[2], 2 * math.pi)) <= math.radians(1.0)
+    assert result.metrics["cusps"] >= 3
+
+
 @pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
 def test_two_way_needs_fewer_expansions_in_a_pocket_and_solves_others(name):
     scn = make_scenario(name, 1)
@@ -242,7 +262,7 @@ def test_bad_endpoints(start, words):
     ({"minimum_turning_radius": 0.1}, "minimum_turning_radius"), ({"change_penalty": -0.5}, "change_penalty"),
     ({"max_planning_time": 0}, "max_planning_time"), ({"motion_model_for_search": "HOVER"}, "motion_model"),
     ({"candidate_gap_tolerance": -0.1}, "candidate_gap_tolerance"),
-    ({"bridge_retry_interval": -1}, "bridge_retry_interval"),
+    ({"bridge_retry_interval": -1}, "bridge_retry_interval"), ({"trapped_refinement": 0}, "trapped_refinement"),
 ])
 def test_bad_parameters_name_the_parameter(override, name):
     with pytest.raises(InputError, match=name):

@@ -115,10 +115,12 @@ class HybridAStar:
         """Plan from ``start`` to ``goal`` (x, y, theta; metres, radians)."""
         start = self._check_endpoint("start", start)
         goal = self._check_endpoint("goal", goal)
-        t0 = time.perf_counter()
+        return self._search(start, goal, time.perf_counter())
+
+    def _search(self, start, goal, t0: float) -> PlanResult:
         state = self._initial_state(start, goal)
         status = core.RUNNING
-        timed_out = False
+        timed_out = trapped = False
         rounds = 0
         found: list[Candidate] = []
         while True:
@@ -128,6 +130,9 @@ class HybridAStar:
                 if status == core.RUNNING and time.perf_counter() - t0 > self.params.max_planning_time:
                     timed_out = True
                     break
+                if self.params.trapped_refinement > 1 and self._trapped(state):
+                    trapped = True
+                    break
             found.extend(self._collect(state, start, goal))
             rounds += 1
             # Candidates that failed certification do not end the search while limits remain.
@@ -135,7 +140,44 @@ class HybridAStar:
                 break
             state["gc"][core.G_CANDIDATES] = 0
             status = core.RUNNING
+        if trapped and not any(c.certified for c in found):
+            return self._refined_search(state, start, goal, t0)
         return self._result(state, found, status, timed_out, t0, start, goal)
+
+    def _trapped(self, state: dict) -> bool:
+        """Whether an end is boxed in on this lattice: before any candidate was found, its tree (the start
+        tree, or the goal tree once it grew) ran out of nodes without leaving a car length around its root,
+        while the 2D heuristic still sees a way between the ends."""
+        tc, gc, nodes = state["tc"], state["gc"], state["nodes"]
+        if gc[core.G_CANDIDATES] > 0 or not math.isfinite(state["pr"][core.P_D0START]):
+            return False
+        for t in ((0, 1) if self.two_way else (0,)):
+            n = int(tc[t, core.T_NODES])
+            if tc[t, core.T_HEAP] == 0 and tc[t, core.T_EXPANDED] > 0:
+                root = nodes[t, 0]
+                spread = np.hypot(nodes[t, :n, core.NX] - root[core.NX], nodes[t, :n, core.NY] - root[core.NY])
+                if spread.max() < self.vehicle.length:
+                    return True
+        return False
+
+    def _refined_search(self, state: dict, start, goal, t0: float) -> PlanResult:
+        """Search again on the finer lattice of ``trapped_refinement``, within what is left of the limits."""
+        p, f = self.params, self.params.trapped_refinement
+        coarse = int(state["gc"][core.G_EXPANSIONS])
+        fine = p.with_overrides(xy_resolution=self.cell / f, angle_quantization_bins=2 * f * p.angle_quantization_bins,
+                                steering_bins=max(p.steering_bins, 3), primitive_length=None,
+                                minimum_turning_radius=self.radius, trapped_refinement=1,
+                                max_iterations=max(1, p.max_iterations - coarse))
+        planner = type(self)(self.grid, self.vehicle, fine)
+        planner._heuristics = self._heuristics  # same map and goal: the 2D table carries over
+        result = planner._search(start, goal, t0)
+        stats = result.stats
+        stats["expansions"] += coarse
+        stats["expansions_per_s"] = stats["expansions"] / stats["time_s"] if stats["time_s"] > 0 else 0.0
+        stats["refined"] = {"coarse_expansions": coarse, "xy_resolution": fine.xy_resolution,
+                            "angle_quantization_bins": fine.angle_quantization_bins,
+                            "steering_bins": fine.steering_bins}
+        return result
 
     # ------------------------------------------------------------------ validation
     def _check_endpoint(self, name: str, pose) -> tuple[float, float, float]:
@@ -320,6 +362,7 @@ class HybridAStar:
             "expansions_per_s": gc[core.G_EXPANSIONS] / elapsed if elapsed > 0 else 0.0,
             "limit": "max_planning_time" if timed_out else (
                 "max_iterations" if status == core.ITERATION_LIMIT else None),
+            "refined": None,  # the finer lattice searched when an end was boxed in (see trapped_refinement)
         }
         partial = None
         if best is None and self.params.terminal_partial:

@@ -63,6 +63,10 @@ class PlannerParams:
     terminal_partial: bool = False  # on a limit, return the node closest to the goal (status stays)
     downsample_obstacle_heuristic: bool = True  # run the 2D wavefront on a grid twice as coarse (Nav2)
     smooth_path: bool = True  # shortcut the path with exact curves (re-certified; the raw path otherwise)
+    # When a tree runs out of nodes before any path is found (its end is boxed in on this lattice, as a car in
+    # a slot barely longer than itself is), search again on a lattice this many times finer in position,
+    # twice that in heading, with at least 3 steering bins a side; 1: never.
+    trapped_refinement: int = 10
     # --- two-way search ---
     max_candidates: int = 5  # stop after this many distinct joined paths
     candidate_expansion_factor: float = 1.5  # ... or after this many times the first solution's expansions
@@ -115,7 +119,7 @@ def validate(p: PlannerParams) -> None:
         raise _bad("motion_model_for_search", f"must be one of {', '.join(MOTION_MODELS)}",
                    p.motion_model_for_search)
     ints = {"angle_quantization_bins": 4, "steering_bins": 1, "max_iterations": 1, "max_candidates": 1,
-            "bridge_tries": 1, "bridge_retry_interval": 0}
+            "bridge_tries": 1, "bridge_retry_interval": 0, "trapped_refinement": 1}
     for name, low in ints.items():
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
