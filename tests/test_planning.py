@@ -166,11 +166,13 @@ def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
     scn = make_scenario("pocket", 2)
     result = TwoWayHybridAStar(scn.grid, scn.vehicle, max_candidates=5).plan(scn.start, scn.goal)
     assert result.success
-    certified = [c for c in result.candidates if c.certified]
     assert len(result.candidates) >= 2
     assert len({round(c.cost, 9) for c in result.candidates}) == len(result.candidates)
-    assert result.candidates[0].path is result.path
-    assert result.candidates[0].score == min(c.score for c in certified)
+    assert result.candidates[0].path is result.path and result.candidates[0].certified
+    # Certified from the best score down: every candidate scoring better was checked and refused.
+    better = [c for c in result.candidates[1:] if c.score < result.candidates[0].score]
+    assert all(c.certified is False for c in better)
+    assert result.stats["certified_candidates"] == 1
 
 
 def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():

@@ -22,11 +22,13 @@ def test_every_success_is_certified(name, seed, two_way, reverse):
         motion_model_for_search="REEDS_SHEPP" if reverse else "DUBIN")
     result = planner.plan(scn.start, scn.goal)
     for cand in result.candidates:
-        assert cand.certified == certify(cand.path, scn.grid, scn.vehicle, scn.start, scn.goal,
-                                         max_curvature=1 / scn.vehicle.min_turning_radius,
-                                         spacing=sample_spacing(scn.grid.resolution)).ok
+        if cand.certified is not None:  # unchecked: a better-scoring candidate was certified first
+            assert cand.certified == certify(cand.path, scn.grid, scn.vehicle, scn.start, scn.goal,
+                                             max_curvature=1 / scn.vehicle.min_turning_radius,
+                                             spacing=sample_spacing(scn.grid.resolution)).ok
     if result.success:
         assert result.path is result.candidates[0].path and result.candidates[0].certified
+        assert all(c.certified is not None for c in result.candidates if c.score < result.candidates[0].score)
         _independent_check(result.path, scn)
         if not reverse:
             assert (result.path[:, 3] > 0).all()

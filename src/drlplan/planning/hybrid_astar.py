@@ -36,7 +36,7 @@ from drlplan.world.collision import FootprintChecker, exact_collides_cells, exac
 from drlplan.world.grid import OccupancyGrid
 
 CHUNK = 256  # expansions per call into the compiled core between clock checks
-HEURISTIC_CACHE = 4  # obstacle heuristics kept per planner (one per goal), for replanning
+HEURISTIC_CACHE = 4  # goals whose obstacle heuristic and compression test a planner keeps, for replanning
 MAX_ROUNDS = 20  # times the search resumes after all its candidates failed certification
 
 
@@ -108,6 +108,10 @@ class HybridAStar:
         self.res2d = grid.resolution * factor
         self._blocked = _coarsen_all(blocked, factor)
         self._heuristics: dict[tuple[int, int], ObstacleHeuristic] = {}
+        self._compressed_goals: dict[tuple[float, float, float], bool] = {}
+        # Node and heap slots per tree to start with: grown arrays are copies, so a replan starts as large as
+        # the last search grew (untouched zero pages cost nothing).
+        self._capacity = 4096
         warm_up()
 
     # ------------------------------------------------------------------ public API
@@ -133,16 +137,17 @@ class HybridAStar:
                 if self.params.trapped_refinement > 1 and self._trapped(state):
                     trapped = True
                     break
-            found.extend(self._collect(state, start, goal))
+            found.extend(self._collect(state))
+            best = self._certify_best(found, start, goal)
             rounds += 1
             # Candidates that failed certification do not end the search while limits remain.
-            if any(c.certified for c in found) or status != core.DONE or timed_out or rounds >= MAX_ROUNDS:
+            if best is not None or status != core.DONE or timed_out or rounds >= MAX_ROUNDS:
                 break
             state["gc"][core.G_CANDIDATES] = 0
             status = core.RUNNING
-        if trapped and not any(c.certified for c in found):
+        if trapped and best is None:
             return self._refined_search(state, start, goal, t0)
-        return self._result(state, found, status, timed_out, t0, start, goal)
+        return self._result(state, found, best, status, timed_out, t0, start, goal)
 
     def _trapped(self, state: dict) -> bool:
         """Whether an end is boxed in on this lattice: before any candidate was found, its tree (the start
@@ -216,6 +221,15 @@ class HybridAStar:
     def _centre(self, pose) -> tuple[float, float]:
         return (pose[0] + self.centre_offset * math.cos(pose[2]), pose[1] + self.centre_offset * math.sin(pose[2]))
 
+    def _compressed(self, goal) -> bool:
+        """:meth:`goal_is_compressed`, remembered for the last few goals (replanning reuses it)."""
+        key = tuple(goal)
+        if key not in self._compressed_goals:
+            if len(self._compressed_goals) >= HEURISTIC_CACHE:
+                self._compressed_goals.pop(next(iter(self._compressed_goals)))
+            self._compressed_goals[key] = self.goal_is_compressed(goal)
+        return self._compressed_goals[key]
+
     def _heuristic_for(self, cell: tuple[int, int]) -> ObstacleHeuristic:
         if cell not in self._heuristics:
             if len(self._heuristics) >= HEURISTIC_CACHE:
@@ -225,7 +239,7 @@ class HybridAStar:
 
     def _initial_state(self, start, goal) -> dict:
         p, g = self.params, self.grid
-        cap = 4096
+        cap = self._capacity
         nodes = np.zeros((2, cap, core.NODE_FIELDS))
         state = {
             "nodes": nodes, "closed": np.zeros((2, cap), dtype=np.bool_),
@@ -255,8 +269,12 @@ class HybridAStar:
         pr[core.P_GAP], pr[core.P_RETRY] = p.candidate_gap_tolerance, p.bridge_retry_interval
         pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
         pr[core.P_HOFF] = self.centre_offset
-        pr[core.P_SHARE] = p.goal_tree_share if p.goal_tree_share is not None else (
-            p.compressed_goal_share if self.goal_is_compressed(goal) else p.open_goal_share)
+        if not self.two_way:
+            pr[core.P_SHARE] = 0.0
+        elif p.goal_tree_share is not None:
+            pr[core.P_SHARE] = p.goal_tree_share
+        else:
+            pr[core.P_SHARE] = p.compressed_goal_share if self._compressed(goal) else p.open_goal_share
         state["pr"] = pr
         state["cand"] = np.zeros((p.max_candidates, core.CANDIDATE_FIELDS))
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
@@ -294,6 +312,7 @@ class HybridAStar:
             extra = max(state["hkeys"].shape[1], need)
             state["hkeys"] = np.concatenate([state["hkeys"], np.zeros((2, extra))], axis=1)
             state["hvals"] = np.concatenate([state["hvals"], np.zeros((2, extra), dtype=np.int64)], axis=1)
+        self._capacity = max(self._capacity, state["nodes"].shape[1], state["hkeys"].shape[1])
 
     def _kernel_args(self, state: dict, start, goal) -> tuple:
         coll, cf = self.checker.arrays, self.checker.scalars
@@ -306,18 +325,32 @@ class HybridAStar:
                 state["clens"], CHUNK)
 
     # ------------------------------------------------------------------ results
-    def _collect(self, state: dict, start, goal) -> list[Candidate]:
+    def _collect(self, state: dict) -> list[Candidate]:
+        """The candidates of this round, scored but not yet certified."""
         out = []
         m = self.motion
         for k in range(int(state["gc"][core.G_CANDIDATES])):
             n0, n1, cost, nseg, found_at, _ = state["cand"][k]
             path = extract_path_nb(state["nodes"], m.curvature, m.direction, m.length, int(n0), int(n1),
                                    self.radius, state["ctypes"][k], state["clens"][k], int(nseg), self.spacing)
-            cert = self._certify(path, start, goal)
             metrics = path_metrics(path, self.checker.clearance(path))
             out.append(Candidate(path, float(cost), quality_score(metrics, self.params, self.radius), metrics,
-                                 cert.ok, cert.failures, int(found_at)))
+                                 None, found_at_expansion=int(found_at)))
         return out
+
+    def _certify_best(self, found: list[Candidate], start, goal) -> Candidate | None:
+        """Certify unchecked candidates from the best score down until one passes; that one (or None).
+
+        Candidates scoring worse than a certified one stay unchecked: the search could only return them if
+        the checker rejected every better one.
+        """
+        for cand in sorted(found, key=lambda c: c.score):
+            if cand.certified is None:
+                cert = self._certify(cand.path, start, goal)
+                cand.certified, cand.failures = cert.ok, cert.failures
+            if cand.certified:
+                return cand
+        return None
 
     def _smooth(self, cand: Candidate, state: dict, start, goal) -> None:
         """Shortcut the chosen candidate in place when the smoothed path certifies and scores better."""
@@ -336,9 +369,7 @@ class HybridAStar:
                        spacing=self.spacing, position_tolerance=max(tol, 1e-6),
                        yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
 
-    def _result(self, state, found, status, timed_out, t0, start, goal) -> PlanResult:
-        certified = [c for c in found if c.certified]
-        best = min(certified, key=lambda c: c.score) if certified else None
+    def _result(self, state, found, best, status, timed_out, t0, start, goal) -> PlanResult:
         if best is not None and self.params.smooth_path:
             self._smooth(best, state, start, goal)
         if best is not None:
@@ -357,7 +388,7 @@ class HybridAStar:
             "analytic_shots": int(gc[core.G_SHOTS]),
             "bridge_shots": int(gc[core.G_BRIDGE_SHOTS]),
             "candidates": len(found),
-            "certified_candidates": len(certified),
+            "certified_candidates": sum(1 for c in found if c.certified),
             "time_s": elapsed,
             "expansions_per_s": gc[core.G_EXPANSIONS] / elapsed if elapsed > 0 else 0.0,
             "limit": "max_planning_time" if timed_out else (

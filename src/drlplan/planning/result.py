@@ -11,13 +11,14 @@ SUCCESS, NO_PATH, TIMEOUT = "success", "no_path", "timeout"
 
 @dataclass
 class Candidate:
-    """One joined path of the search with its metrics, score and certification outcome."""
+    """One joined path of the search with its metrics, score and certification outcome (``certified`` is
+    None when the candidate was not checked because a better-scoring one passed)."""
 
     path: np.ndarray  # (N, 4) x, y, theta, direction
     cost: float  # search cost (penalised length)
     score: float  # quality score (lower is better), see metrics.quality_score
     metrics: dict
-    certified: bool
+    certified: bool | None
     failures: list[str] = field(default_factory=list)
     found_at_expansion: int = 0
     smoothed: bool = False  # the path was shortcut after the search
