@@ -356,11 +356,11 @@ class HybridAStar:
         """Shortcut the chosen candidate in place when the smoothed path certifies and scores better."""
         smoothed = smooth_path(cand.path, self.radius, self.params.allow_reverse, state["pr"],
                                self.checker.arrays, self.checker.scalars, 0.5 * self.radius, self.spacing)
-        if smoothed is cand.path or not self._certify(smoothed, start, goal).ok:
+        if smoothed is cand.path:
             return
         metrics = path_metrics(smoothed, self.checker.clearance(smoothed))
         score = quality_score(metrics, self.params, self.radius)
-        if score < cand.score:
+        if score < cand.score and self._certify(smoothed, start, goal).ok:
             cand.path, cand.metrics, cand.score, cand.smoothed = smoothed, metrics, score, True
 
     def _certify(self, path: np.ndarray, start, goal):
