@@ -54,6 +54,15 @@ def _coarsen_all(mask: np.ndarray, factor: int) -> np.ndarray:
     return np.ascontiguousarray(padded.reshape(hh, factor, ww, factor).all(axis=(1, 3)))
 
 
+def _remember(cache: dict, key, make):
+    """``cache[key]``, made by ``make()`` when missing; the oldest of :data:`HEURISTIC_CACHE` entries goes."""
+    if key not in cache:
+        if len(cache) >= HEURISTIC_CACHE:
+            cache.pop(next(iter(cache)))
+        cache[key] = make()
+    return cache[key]
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel the planners use, once per process, by planning
     a tiny problem with each; planning times reported afterwards are free of compilation."""
@@ -223,19 +232,10 @@ class HybridAStar:
 
     def _compressed(self, goal) -> bool:
         """:meth:`goal_is_compressed`, remembered for the last few goals (replanning reuses it)."""
-        key = tuple(goal)
-        if key not in self._compressed_goals:
-            if len(self._compressed_goals) >= HEURISTIC_CACHE:
-                self._compressed_goals.pop(next(iter(self._compressed_goals)))
-            self._compressed_goals[key] = self.goal_is_compressed(goal)
-        return self._compressed_goals[key]
+        return _remember(self._compressed_goals, tuple(goal), lambda: self.goal_is_compressed(goal))
 
     def _heuristic_for(self, cell: tuple[int, int]) -> ObstacleHeuristic:
-        if cell not in self._heuristics:
-            if len(self._heuristics) >= HEURISTIC_CACHE:
-                self._heuristics.pop(next(iter(self._heuristics)))
-            self._heuristics[cell] = ObstacleHeuristic(self._blocked, self.res2d, cell)
-        return self._heuristics[cell]
+        return _remember(self._heuristics, cell, lambda: ObstacleHeuristic(self._blocked, self.res2d, cell))
 
     def _initial_state(self, start, goal) -> dict:
         p, g = self.params, self.grid
