@@ -11,7 +11,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from drlplan.errors import InputError
 from drlplan.geometry import reeds_shepp_path
-from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar, certify, load_params, quality_score
+from drlplan.planning import (Certificate, HybridAStar, PlannerParams, TwoWayHybridAStar, certify, load_params,
+                              quality_score)
 from drlplan.planning.heuristics import ObstacleHeuristic
 from drlplan.planning.motion import arc_offset, build_motion_table
 from drlplan.planning import search as core
@@ -169,10 +170,27 @@ def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
     assert len(result.candidates) >= 2
     assert len({round(c.cost, 9) for c in result.candidates}) == len(result.candidates)
     assert result.candidates[0].path is result.path and result.candidates[0].certified
-    # Certified from the best score down: every candidate scoring better was checked and refused.
-    better = [c for c in result.candidates[1:] if c.score < result.candidates[0].score]
-    assert all(c.certified is False for c in better)
-    assert result.stats["certified_candidates"] == 1
+
+
+def test_a_candidate_the_checker_refuses_is_passed_over_for_the_next_best(monkeypatch):
+    scn = make_scenario("pocket", 2)
+    planner = TwoWayHybridAStar(scn.grid, scn.vehicle, max_candidates=5, smooth_path=False)
+    honest, refused = planner._certify, []
+
+    def refuse_the_first(path, start, goal):
+        if refused:
+            return honest(path, start, goal)
+        refused.append(path)
+        return Certificate(False, ["refused by the test"])
+
+    monkeypatch.setattr(planner, "_certify", refuse_the_first)
+    result = planner.plan(scn.start, scn.goal)
+    by_score = sorted(result.candidates, key=lambda c: c.score)
+    assert result.success and len(by_score) >= 3
+    assert by_score[0].path is refused[0] and by_score[0].certified is False
+    assert result.path is by_score[1].path and by_score[1].certified
+    assert all(c.certified is None for c in by_score[2:])  # worse than a certified one: never checked
+    assert result.candidates[0] is by_score[1]
 
 
 def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():

@@ -28,7 +28,6 @@ def test_every_success_is_certified(name, seed, two_way, reverse):
                                              spacing=sample_spacing(scn.grid.resolution)).ok
     if result.success:
         assert result.path is result.candidates[0].path and result.candidates[0].certified
-        assert all(c.certified is not None for c in result.candidates if c.score < result.candidates[0].score)
         _independent_check(result.path, scn)
         if not reverse:
             assert (result.path[:, 3] > 0).all()

@@ -166,7 +166,8 @@ def test_restarting_robots_start_a_new_episode_instead_of_moving():
 # ----------------------------------------------------------------------------- tasks
 def test_pool_cycles_scenarios_and_seeds():
     cfg = SimConfig(tasks=("open", "pocket"), map_pool_size=5, map_seed=10, difficulty="easy")
-    pool = scenario_pool(cfg.tasks, cfg.difficulty, cfg.car, cfg.map_pool_size, cfg.map_seed)
+    pool = scenario_pool(cfg.tasks, cfg.difficulty, cfg.car, cfg.map_pool_size, cfg.map_seed,
+                         allow_reverse=cfg.allow_reverse)
     assert [(s.name, s.seed) for s in pool] == [("open", 10), ("pocket", 10), ("open", 11), ("pocket", 11),
                                                ("open", 12)]
     assert NavSim(2, cfg).maps is NavSim(3, cfg).maps  # the packed pool is shared
@@ -289,11 +290,11 @@ def test_set_difficulty_switches_the_pool_for_new_episodes():
     medium = sim.map_index[2:].copy()
     sim.set_difficulty("hard")
     sim.reset([0, 1])
-    hard = scenario_pool(("maze",), "hard", CAR, 2, 0, cfg.allow_reverse)
+    hard = scenario_pool(("maze",), "hard", CAR, 2, 0, allow_reverse=cfg.allow_reverse)
     assert all(sim.maps.scenarios[m] in hard for m in sim.map_index[:2])
     assert np.array_equal(sim.map_index[2:], medium)  # running episodes keep their maps
     assert sim.maps.scenarios[medium[0]].grid is scenario_pool(("maze",), "medium", CAR, 2, 0,
-                                                                 cfg.allow_reverse)[medium[0]].grid
+                                                                 allow_reverse=cfg.allow_reverse)[medium[0]].grid
     with pytest.raises(InputError, match="difficulty"):
         sim.set_difficulty("insane")
     with pytest.raises(InputError, match="own scenarios"):

@@ -85,7 +85,7 @@ def _lidar_accuracy(beams: int, poses_per_map: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     errors = []
     for scenario in scenario_pool(cfg.tasks, cfg.difficulty, cfg.car, cfg.map_pool_size, cfg.map_seed,
-                                  cfg.allow_reverse):
+                                  allow_reverse=cfg.allow_reverse):
         grid = scenario.grid
         x0, x1, y0, y1 = grid.extent
         poses = np.column_stack([rng.uniform(x0, x1, poses_per_map), rng.uniform(y0, y1, poses_per_map),

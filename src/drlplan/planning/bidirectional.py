@@ -8,8 +8,8 @@ until ``max_candidates`` distinct candidates are found, the expansions reach
 ``candidate_expansion_factor`` times those of the first solution (an expansion budget rather than a clock,
 so that the same input always gives the same output), or the shortest candidate comes within
 ``candidate_gap_tolerance`` of the start's heuristic, an estimate of the shortest possible path (no later
-candidate could be much shorter). Candidates are certified and scored by
-:func:`drlplan.planning.metrics.quality_score`; the best certified one is returned, all are kept.
+candidate could be much shorter). Candidates are scored by :func:`drlplan.planning.metrics.quality_score`
+and certified from the best score down until one passes, which is returned; all are kept.
 """
 
 from __future__ import annotations

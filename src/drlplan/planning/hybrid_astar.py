@@ -143,7 +143,8 @@ class HybridAStar:
                 if status == core.RUNNING and time.perf_counter() - t0 > self.params.max_planning_time:
                     timed_out = True
                     break
-                if self.params.trapped_refinement > 1 and self._trapped(state):
+                if self.params.trapped_refinement > 1 and not found and status != core.ITERATION_LIMIT \
+                        and self._trapped(state):
                     trapped = True
                     break
             found.extend(self._collect(state))
@@ -159,7 +160,7 @@ class HybridAStar:
         return self._result(state, found, best, status, timed_out, t0, start, goal)
 
     def _trapped(self, state: dict) -> bool:
-        """Whether an end is boxed in on this lattice: before any candidate was found, its tree (the start
+        """Whether an end is boxed in on this lattice: with no candidate in this round, its tree (the start
         tree, or the goal tree once it grew) ran out of nodes without leaving a car length around its root,
         while the 2D heuristic still sees a way between the ends."""
         tc, gc, nodes = state["tc"], state["gc"], state["nodes"]
@@ -185,9 +186,16 @@ class HybridAStar:
         planner = type(self)(self.grid, self.vehicle, fine)
         planner._heuristics = self._heuristics  # same map and goal: the 2D table carries over
         result = planner._search(start, goal, t0)
-        stats = result.stats
+        stats, tc, gc = result.stats, state["tc"], state["gc"]
         stats["expansions"] += coarse
         stats["expansions_per_s"] = stats["expansions"] / stats["time_s"] if stats["time_s"] > 0 else 0.0
+        for t in (0, 1):
+            stats["expansions_per_tree"][t] += int(tc[t, core.T_EXPANDED])
+            stats["nodes"][t] += int(tc[t, core.T_NODES])
+        stats["analytic_shots"] += int(gc[core.G_SHOTS])
+        stats["bridge_shots"] += int(gc[core.G_BRIDGE_SHOTS])
+        if stats["first_solution_expansions"] is not None:
+            stats["first_solution_expansions"] += coarse
         stats["refined"] = {"coarse_expansions": coarse, "xy_resolution": fine.xy_resolution,
                             "angle_quantization_bins": fine.angle_quantization_bins,
                             "steering_bins": fine.steering_bins}

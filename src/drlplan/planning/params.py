@@ -168,7 +168,7 @@ def params_from_mapping(doc: dict, where: str) -> PlannerParams:
         raise InputError(f"{where}: unknown planner parameter(s) {', '.join(unknown)}")
     values = dict(doc)
     for name in ("angle_quantization_bins", "steering_bins", "max_iterations", "max_candidates", "bridge_tries",
-                 "bridge_retry_interval"):
+                 "bridge_retry_interval", "trapped_refinement"):
         if isinstance(values.get(name), float) and values[name].is_integer():
             values[name] = int(values[name])
     try:

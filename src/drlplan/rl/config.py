@@ -46,7 +46,7 @@ class SimConfig:
     tasks: tuple[str, ...] = ("open", "clutter", "maze", "corridor", "parking", "pocket")  # scenario names
     difficulty: str = "medium"  # easy, medium or hard
     map_pool_size: int = 24  # maps generated per difficulty, cycling through `tasks`
-    map_seed: int = 0  # scenario seed of the pool's first map of each kind (use another for held-out maps)
+    map_seed: int = 0  # first scenario seed of each kind in the pool (use a distant one for held-out maps)
     random_task_prob: float = 0.5  # probability of a random start/goal pair instead of the scenario's own
     task_min_distance: float = 2.0  # m, minimum start-goal distance of random tasks
     # --- reward, eq. (4)

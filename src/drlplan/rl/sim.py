@@ -254,7 +254,7 @@ class NavSim:
         cfg = self.config
         if level not in self._levels:
             pool = scenario_pool(cfg.tasks, level, cfg.car, cfg.map_pool_size, cfg.map_seed,  # checks `level`
-                                 cfg.allow_reverse)
+                                 allow_reverse=cfg.allow_reverse)
             self._levels[level] = np.arange(len(self._scenarios), len(self._scenarios) + len(pool))
             self._scenarios += pool
             self.maps = map_stack(self._scenarios, cfg.car)

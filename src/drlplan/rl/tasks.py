@@ -77,8 +77,8 @@ def counter_uniform(key, stream, a, b):
 
 
 @lru_cache(maxsize=32)
-def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, size: int, map_seed: int,
-                  allow_reverse: bool = True) -> tuple[Scenario, ...]:
+def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, size: int, map_seed: int, *,
+                  allow_reverse: bool) -> tuple[Scenario, ...]:
     """The pool of built-in scenarios for one difficulty (see the module docstring; cached): map ``k`` is the
     next seed of kind ``tasks[k % len(tasks)]`` whose own start leaves the car room to drive away."""
     next_seed = dict.fromkeys(tasks, map_seed)
