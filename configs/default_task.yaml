@@ -4,7 +4,7 @@
 # (eq. 4). Used to train the shipped policy:
 #   drlplan train --config configs/default_task.yaml --run-dir runs/default_task
 total_steps: 3000000
-max_minutes: 60
+max_minutes: 20
 seed: 0
 torch_threads: 1
 numba_threads: 1
