@@ -26,10 +26,11 @@ SECTIONS = [
     ("planners_nav2.md", "**Nav2 benchmark maps** — `drlplan bench planners --suite nav2 --data DATA`: 100 seeded "
                          "valid start/goal pairs (random headings) per map, the default robot, planned on the maps "
                          "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
-    ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum`: RL-Zoo settings, 20k steps, 3 seeds, "
-                        "SB3's SAC in the same run."),
-    ("train.md", "**Training ablation** — `drlplan bench train --minutes 15 --eval-minutes 1`: wall-clock to 90 % "
-                 "success on the default task (each arm capped at 15 minutes, evaluated every training minute)."),
+    ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum --threads 2`: RL-Zoo settings, 20k "
+                        "steps, 3 seeds, SB3's SAC in the same run, torch on both cores (the machine otherwise idle)."),
+    ("train.md", "**Training ablation** — `drlplan bench train --minutes 10 --eval-minutes 0.5`: wall-clock to 90 % "
+                 "success on the default task (each arm capped at 10 minutes, evaluated every half minute of "
+                 "training)."),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
