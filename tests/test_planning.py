@@ -228,6 +228,11 @@ def test_a_goal_boxed_in_on_the_lattice_is_reached_on_a_finer_one(data_dir):
     assert math.hypot(*(result.path[-1, :2] - case.goal[:2])) <= 0.01
     assert abs(math.remainder(result.path[-1, 2] - case.goal[2], 2 * math.pi)) <= math.radians(1.0)
     assert result.metrics["cusps"] >= 3
+    # One-way Hybrid A* out of the slot: its own start tree is the one boxed in.
+    assert HybridAStar(case.grid, case.vehicle, trapped_refinement=1).plan(case.goal, case.start).status == "no_path"
+    out = HybridAStar(case.grid, case.vehicle).plan(case.goal, case.start)
+    assert out.success and out.stats["refined"] is not None
+    assert not exact_collides_polygons(case.grid.polygons, case.vehicle, out.path[:, :3]).any()
 
 
 @pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
