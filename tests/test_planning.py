@@ -201,6 +201,20 @@ def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
     assert stop.stats["expansions"] == stop.stats["first_solution_expansions"]
 
 
+def test_the_candidate_budget_is_wide_at_a_compressed_goal_and_narrow_at_an_open_one():
+    pocket, clutter = make_scenario("pocket", 3), make_scenario("clutter", 4)
+    wide = TwoWayHybridAStar(pocket.grid, pocket.vehicle).plan(pocket.start, pocket.goal)
+    first = wide.stats["first_solution_expansions"]
+    assert len(wide.candidates) >= 2 and wide.stats["expansions"] > 1.3 * first
+    assert wide.candidates[0].found_at_expansion > 1.3 * first  # the best came late
+    narrow = TwoWayHybridAStar(clutter.grid, clutter.vehicle).plan(clutter.start, clutter.goal)
+    assert narrow.success
+    assert narrow.stats["expansions"] <= math.ceil(1.02 * narrow.stats["first_solution_expansions"])
+    forced = TwoWayHybridAStar(clutter.grid, clutter.vehicle, candidate_expansion_factor=1.5).plan(
+        clutter.start, clutter.goal)
+    assert forced.stats["expansions"] > narrow.stats["expansions"] and len(forced.candidates) > 1
+
+
 def test_a_bridge_partner_rests_between_tries():
     scn = make_scenario("parking", 1)
     every_time = TwoWayHybridAStar(scn.grid, scn.vehicle, bridge_retry_interval=0).plan(scn.start, scn.goal)
@@ -288,6 +302,8 @@ def test_bad_endpoints(start, words):
     ({"max_planning_time": 0}, "max_planning_time"), ({"motion_model_for_search": "HOVER"}, "motion_model"),
     ({"candidate_gap_tolerance": -0.1}, "candidate_gap_tolerance"),
     ({"bridge_retry_interval": -1}, "bridge_retry_interval"), ({"trapped_refinement": 0}, "trapped_refinement"),
+    ({"candidate_expansion_factor": 0.5}, "candidate_expansion_factor"),
+    ({"open_goal_candidate_factor": float("nan")}, "open_goal_candidate_factor"),
 ])
 def test_bad_parameters_name_the_parameter(override, name):
     with pytest.raises(InputError, match=name):

@@ -273,16 +273,11 @@ class HybridAStar:
         pr[core.P_CUSP], pr[core.P_COSTPEN], pr[core.P_CLEARSCALE] = cusp, p.cost_penalty, p.clearance_scale
         pr[core.P_RATIO], pr[core.P_MAXSHOT] = p.analytic_expansion_ratio, p.analytic_expansion_max_length
         pr[core.P_TOL], pr[core.P_YAWTOL], pr[core.P_BRIDGE_R] = p.tolerance, p.yaw_tolerance, bridge
-        pr[core.P_FACTOR], pr[core.P_MAXITER] = p.candidate_expansion_factor, p.max_iterations
+        pr[core.P_MAXITER] = p.max_iterations
         pr[core.P_GAP], pr[core.P_RETRY] = p.candidate_gap_tolerance, p.bridge_retry_interval
         pr[core.P_STEP], pr[core.P_TRIES] = self.check_step, min(p.bridge_tries, core.BUCKET_SLOTS)
         pr[core.P_HOFF] = self.centre_offset
-        if not self.two_way:
-            pr[core.P_SHARE] = 0.0
-        elif p.goal_tree_share is not None:
-            pr[core.P_SHARE] = p.goal_tree_share
-        else:
-            pr[core.P_SHARE] = p.compressed_goal_share if self._compressed(goal) else p.open_goal_share
+        pr[core.P_SHARE], pr[core.P_FACTOR] = self._goal_budget(goal)
         state["pr"] = pr
         state["cand"] = np.zeros((p.max_candidates, core.CANDIDATE_FIELDS))
         state["ctypes"] = np.zeros((p.max_candidates, 5), dtype=np.int8)
@@ -308,6 +303,21 @@ class HybridAStar:
                 shots = h / self.cell / max(p.analytic_expansion_ratio, 1e-9) if math.isfinite(h) else 0.0
                 pr[core.P_PROBE] = 2 * max(1.0, math.floor(shots))
         return state
+
+    def _goal_budget(self, goal) -> tuple[float, float]:
+        """The goal tree's share of the expansions and the candidate expansion factor for this goal: as set,
+        or (None) the compressed or open goal's values."""
+        p = self.params
+        if not self.two_way:
+            return 0.0, 1.0  # one tree, one candidate
+        share, factor = p.goal_tree_share, p.candidate_expansion_factor
+        if share is None or factor is None:
+            compressed = self._compressed(goal)
+            if share is None:
+                share = p.compressed_goal_share if compressed else p.open_goal_share
+            if factor is None:
+                factor = p.compressed_goal_candidate_factor if compressed else p.open_goal_candidate_factor
+        return share, factor
 
     def _ensure_capacity(self, state: dict) -> None:
         need = CHUNK * self.motion.count + 1

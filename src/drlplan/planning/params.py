@@ -69,7 +69,11 @@ class PlannerParams:
     trapped_refinement: int = 10
     # --- two-way search ---
     max_candidates: int = 5  # stop after this many distinct joined paths
-    candidate_expansion_factor: float = 1.5  # ... or after this many times the first solution's expansions
+    # ... or after this many times the first solution's expansions; None: decided per problem like the goal
+    # tree's share (later candidates pay off at compressed goals, while at open ones they are near copies)
+    candidate_expansion_factor: float | None = None
+    compressed_goal_candidate_factor: float = 1.5  # the automatic factor at a compressed goal ...
+    open_goal_candidate_factor: float = 1.02  # ... and elsewhere
     # ... or once the shortest candidate is within this fraction of the start's heuristic (an estimate of the
     # shortest possible path: later candidates could hardly be shorter)
     candidate_gap_tolerance: float = 0.1
@@ -130,7 +134,8 @@ def validate(p: PlannerParams) -> None:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
             raise _bad(name, "must lie in [0, 1]", value)
-    at_least_one = ("reverse_penalty", "non_straight_penalty", "candidate_expansion_factor")
+    at_least_one = ("reverse_penalty", "non_straight_penalty", "candidate_expansion_factor",
+                    "compressed_goal_candidate_factor", "open_goal_candidate_factor")
     non_negative = ("change_penalty", "cost_penalty", "analytic_expansion_ratio", "tolerance", "yaw_tolerance",
                     "candidate_gap_tolerance", "score_reverse_weight", "score_curvature_weight",
                     "score_clearance_weight")
@@ -139,7 +144,7 @@ def validate(p: PlannerParams) -> None:
     for name in at_least_one + non_negative + positive_or_none + non_negative_or_none + (
             "max_planning_time", "clearance_scale", "analytic_expansion_max_length"):
         value = getattr(p, name)
-        if value is None and name in positive_or_none + non_negative_or_none:
+        if value is None and name in positive_or_none + non_negative_or_none + ("candidate_expansion_factor",):
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
             raise _bad(name, "must be a number", value)
