@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drlplan.planning.metrics import step_curvature, step_lengths
-from drlplan.planning.path import heading_change
+from drlplan.planning.metrics import step_geometry
 from drlplan.world.collision import exact_collides_cells, exact_collides_polygons
 from drlplan.world.grid import OccupancyGrid
 
@@ -45,7 +44,7 @@ def certify(path: np.ndarray, grid: OccupancyGrid, vehicle, start, goal, *, max_
     path = np.asarray(path, dtype=np.float64)
     if path.ndim != 2 or path.shape[1] != 4 or path.shape[0] < 1 or not np.isfinite(path).all():
         return Certificate(False, ["path must be a finite (N, 4) array"])
-    if not np.isin(path[:, 3], (-1.0, 1.0)).all():
+    if not np.all(np.abs(path[:, 3]) == 1.0):
         fails.append("direction flags must be +1 or -1")
     s, g = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     if math.hypot(*(path[0, :2] - s[:2])) > 1e-6 or abs(_wrap(path[0, 2] - s[2])) > 1e-6:
@@ -54,25 +53,22 @@ def certify(path: np.ndarray, grid: OccupancyGrid, vehicle, start, goal, *, max_
             or abs(_wrap(path[-1, 2] - g[2])) > yaw_tolerance + 1e-9:
         fails.append("path does not end within tolerance of the goal")
 
-    ds = step_lengths(path)
+    ds, dth, kappa = step_geometry(path)
     if ds.size and ds.max() > spacing + SPACING_SLACK:
         fails.append(f"pose spacing {ds.max():.4f} m exceeds {spacing:.4f} m")
-    kappa = step_curvature(path)
     if kappa.size and kappa.max() > max_curvature + CURVATURE_SLACK:
         fails.append(f"curvature {kappa.max():.6f} exceeds the limit {max_curvature:.6f}")
     moving = ds > 1e-12
-    dth = heading_change(path)
-    repeat = ~moving
-    if np.any(dth[repeat] > 1e-9):
+    if np.any(dth[~moving] > 1e-9):
         fails.append("heading jumps without motion")
-    if np.any(moving & (path[1:, 3] != path[:-1, 3])):
+    flags = path[:, 3]
+    if np.any(moving & (flags[1:] != flags[:-1])):
         fails.append("direction changes between distinct poses (a cusp must repeat its pose)")
     if moving.any():
-        dx, dy = np.diff(path[:, 0])[moving], np.diff(path[:, 1])[moving]
-        mean_heading = path[:-1, 2][moving] + 0.5 * _wrap(np.diff(path[:, 2]))[moving]
-        direction = path[1:, 3][moving]
-        forward = np.where(direction > 0, 0.0, math.pi)
-        err = np.abs(_wrap(np.arctan2(dy, dx) - mean_heading - forward))
+        d = np.diff(path[:, :3], axis=0)[moving]
+        mean_heading = path[:-1, 2][moving] + 0.5 * _wrap(d[:, 2])
+        forward = np.where(flags[1:][moving] > 0, 0.0, math.pi)
+        err = np.abs(_wrap(np.arctan2(d[:, 1], d[:, 0]) - mean_heading - forward))
         if err.max() > HEADING_SLACK:
             fails.append(f"motion disagrees with heading or direction flags by {err.max():.2e} rad")
 

@@ -18,8 +18,6 @@ import math
 import time
 
 import numpy as np
-from numba import types as nbtypes
-from numba.typed import Dict
 
 from drlplan.errors import InputError
 from drlplan.geometry.curve_path import check_pose
@@ -148,7 +146,7 @@ class HybridAStar:
                     trapped = True
                     break
             found.extend(self._collect(state))
-            best = self._certify_best(found, start, goal)
+            best = self._certify_best(found, state, start, goal)
             rounds += 1
             # Candidates that failed certification do not end the search while limits remain.
             if best is not None or status != core.DONE or timed_out or rounds >= MAX_ROUNDS:
@@ -254,7 +252,7 @@ class HybridAStar:
             "hkeys": np.zeros((2, cap)), "hvals": np.zeros((2, cap), dtype=np.int64),
             "tc": np.zeros((2, core.TREE_COUNTERS), dtype=np.int64),
             "gc": np.zeros(core.GLOBAL_COUNTERS, dtype=np.int64),
-            "visited": (Dict.empty(nbtypes.int64, nbtypes.int64), Dict.empty(nbtypes.int64, nbtypes.int64)),
+            "visited": core.new_visited(),
         }
         gx, gy = self._centre(goal)
         state["field"] = self._heuristic_for((int(math.floor((gx - g.origin[0]) / self.res2d)),
@@ -356,30 +354,37 @@ class HybridAStar:
                                  None, found_at_expansion=int(found_at)))
         return out
 
-    def _certify_best(self, found: list[Candidate], start, goal) -> Candidate | None:
+    def _certify_best(self, found: list[Candidate], state: dict, start, goal) -> Candidate | None:
         """Certify unchecked candidates from the best score down until one passes; that one (or None).
 
-        Candidates scoring worse than a certified one stay unchecked: the search could only return them if
-        the checker rejected every better one.
+        With ``smooth_path`` a candidate's shortcut path is tried first and replaces the raw one when it
+        scores better and certifies; otherwise the raw path is certified. Candidates scoring worse than a
+        certified one stay unchecked: the search could only return them if the checker rejected every
+        better one.
         """
         for cand in sorted(found, key=lambda c: c.score):
             if cand.certified is None:
-                cert = self._certify(cand.path, start, goal)
-                cand.certified, cand.failures = cert.ok, cert.failures
+                if self.params.smooth_path and self._smooth(cand, state, start, goal):
+                    cand.certified = True
+                else:
+                    cert = self._certify(cand.path, start, goal)
+                    cand.certified, cand.failures = cert.ok, cert.failures
             if cand.certified:
                 return cand
         return None
 
-    def _smooth(self, cand: Candidate, state: dict, start, goal) -> None:
-        """Shortcut the chosen candidate in place when the smoothed path certifies and scores better."""
+    def _smooth(self, cand: Candidate, state: dict, start, goal) -> bool:
+        """Shortcut ``cand`` in place when the smoothed path scores better and certifies; whether it did."""
         smoothed = smooth_path(cand.path, self.radius, self.params.allow_reverse, state["pr"],
                                self.checker.arrays, self.checker.scalars, 0.5 * self.radius, self.spacing)
         if smoothed is cand.path:
-            return
+            return False
         metrics = path_metrics(smoothed, self.checker.clearance(smoothed))
         score = quality_score(metrics, self.params, self.radius)
         if score < cand.score and self._certify(smoothed, start, goal).ok:
             cand.path, cand.metrics, cand.score, cand.smoothed = smoothed, metrics, score, True
+            return True
+        return False
 
     def _certify(self, path: np.ndarray, start, goal):
         tol = self.params.tolerance
@@ -388,8 +393,6 @@ class HybridAStar:
                        yaw_tolerance=self.params.yaw_tolerance if tol > 0 else 1e-6)
 
     def _result(self, state, found, best, status, timed_out, t0, start, goal) -> PlanResult:
-        if best is not None and self.params.smooth_path:
-            self._smooth(best, state, start, goal)
         if best is not None:
             outcome = SUCCESS
         elif timed_out or status == core.ITERATION_LIMIT:

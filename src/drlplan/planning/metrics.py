@@ -6,34 +6,29 @@ import math
 
 import numpy as np
 
-from drlplan.planning.path import heading_change
 
 
-def step_lengths(path: np.ndarray) -> np.ndarray:
-    """Chord length between consecutive rows."""
-    return np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))
-
-
-def step_curvature(path: np.ndarray) -> np.ndarray:
-    """Curvature of the circular arc joining each pair of consecutive poses (0 at cusps / repeats).
+def step_geometry(path: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per pair of consecutive rows: chord length, absolute heading change and the curvature of the circular
+    arc joining the two poses (0 at cusps / repeats).
 
     For poses sampled on an arc of radius R, ``2 sin(|dtheta| / 2) / chord`` is exactly 1/R.
     """
-    chord = step_lengths(path)
-    dth = heading_change(path)
+    d = np.diff(path[:, :3], axis=0)
+    chord = np.hypot(d[:, 0], d[:, 1])
+    dth = np.abs((d[:, 2] + math.pi) % (2 * math.pi) - math.pi)
     with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.where(chord > 1e-12, 2.0 * np.sin(dth / 2.0) / chord, 0.0)
-    return k
+        kappa = np.where(chord > 1e-12, 2.0 * np.sin(dth / 2.0) / chord, 0.0)
+    return chord, dth, kappa
 
 
 def path_metrics(path: np.ndarray, clearance: np.ndarray | None = None) -> dict:
     """Length, reverse length, cusps, curvature (max, mean), angle over length and clearance (min, mean)."""
-    ds = step_lengths(path)
+    ds, dth, kappa = step_geometry(path)
     length = float(ds.sum())
     reverse = float(ds[path[1:, 3] < 0].sum())
     cusps = int(np.count_nonzero(path[1:, 3] != path[:-1, 3]))
-    kappa = step_curvature(path)
-    turn = float(heading_change(path).sum())
+    turn = float(dth.sum())
     out = {
         "length": length,
         "reverse_length": reverse,

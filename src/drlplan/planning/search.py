@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
 from drlplan.geometry.angles import wrap_angle_nb
 from drlplan.geometry.curve_path import advance_nb, to_local_nb
@@ -47,6 +48,13 @@ CANDIDATE_FIELDS = 6
 RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
 BUCKET_SLOTS = 8
 SHOT_STRIDE = 8  # poses apart in the coarse pass of a shot's collision check
+
+
+@njit(cache=True)
+def new_visited():
+    """The two trees' empty cell-key -> node tables (made compiled: much cheaper than from Python)."""
+    return (Dict.empty(key_type=types.int64, value_type=types.int64),
+            Dict.empty(key_type=types.int64, value_type=types.int64))
 
 
 @njit(cache=True)

@@ -89,7 +89,7 @@ def smooth_path(path: np.ndarray, radius: float, reverse: bool, pr: np.ndarray, 
     out = [pieces[0]]
     prev = pieces[0][-1]
     for piece in pieces[1:]:
-        if np.allclose(piece[0, :3], prev[:3], atol=1e-9) and piece[0, 3] == prev[3]:
+        if np.abs(piece[0, :3] - prev[:3]).max() <= 1e-9 and piece[0, 3] == prev[3]:
             piece = piece[1:]
         if len(piece):
             out.append(piece)
