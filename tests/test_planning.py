@@ -193,6 +193,45 @@ def test_a_candidate_the_checker_refuses_is_passed_over_for_the_next_best(monkey
     assert result.candidates[0] is by_score[1]
 
 
+def _counting_certifier(planner, refuse_first=False):
+    honest, seen = planner._certify, []
+
+    def certifier(path, start, goal):
+        seen.append(path)
+        if refuse_first and len(seen) == 1:
+            return Certificate(False, ["refused by the test"])
+        return honest(path, start, goal)
+
+    return certifier, seen
+
+
+def test_smoothing_shortens_the_path_and_certifies_only_the_returned_one(monkeypatch):
+    scn = make_scenario("pocket", 2)
+    raw = TwoWayHybridAStar(scn.grid, scn.vehicle, smooth_path=False).plan(scn.start, scn.goal)
+    planner = TwoWayHybridAStar(scn.grid, scn.vehicle)
+    certifier, seen = _counting_certifier(planner)
+    monkeypatch.setattr(planner, "_certify", certifier)
+    result = planner.plan(scn.start, scn.goal)
+    assert result.success and result.candidates[0].smoothed
+    assert result.metrics["length"] < raw.metrics["length"] - 1e-6
+    assert len(seen) == 1 and seen[0] is result.path
+    cert = certify(result.path, scn.grid, scn.vehicle, scn.start, scn.goal,
+                   max_curvature=1 / scn.vehicle.min_turning_radius, spacing=0.05)
+    assert cert.ok, cert.failures
+
+
+def test_a_smoothed_path_the_checker_refuses_falls_back_to_the_raw_one(monkeypatch):
+    scn = make_scenario("pocket", 2)
+    raw = TwoWayHybridAStar(scn.grid, scn.vehicle, smooth_path=False).plan(scn.start, scn.goal)
+    planner = TwoWayHybridAStar(scn.grid, scn.vehicle)
+    certifier, seen = _counting_certifier(planner, refuse_first=True)
+    monkeypatch.setattr(planner, "_certify", certifier)
+    result = planner.plan(scn.start, scn.goal)
+    assert result.success and not result.candidates[0].smoothed
+    assert len(seen) == 2 and seen[1] is result.path
+    assert np.array_equal(result.path, raw.path)
+
+
 def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
     scn = make_scenario("pocket", 2)
     keep_going = TwoWayHybridAStar(scn.grid, scn.vehicle, candidate_gap_tolerance=0.0).plan(scn.start, scn.goal)
