@@ -382,6 +382,21 @@ planner_server:
         load_params(path)
 
 
+def test_the_heuristic_skips_the_curve_solve_only_where_it_cannot_change_the_value():
+    from drlplan.planning.search import _at_least_curve, curve_length
+
+    rng = np.random.default_rng(3)
+    skipped = 0
+    for _ in range(5000):
+        a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
+        d = rng.uniform(0.0, 40.0)
+        for reverse in (True, False):
+            curve = curve_length(*a, *b, 0.8, reverse)
+            assert _at_least_curve(d, *a, *b, 0.8, reverse) == max(d, curve)
+        skipped += d > curve
+    assert skipped > 1000  # the cases the shortcut serves were exercised
+
+
 def test_dubins_search_never_reverses():
     grid = box_grid()
     result = TwoWayHybridAStar(grid, CAR, motion_model_for_search="DUBIN").plan((1.0, 1.0, 0.0), (6.0, 4.0, 0.0))

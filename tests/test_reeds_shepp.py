@@ -17,7 +17,7 @@ from drlplan.geometry import (
     rs_solve_nb,
     sample_segments_nb,
 )
-from drlplan.geometry.reeds_shepp import _best
+from drlplan.geometry.reeds_shepp import _best, rs_length_upper_nb
 
 import curve_support
 from curve_support import PI, ompl_lengths, pose_error, random_pairs
@@ -119,6 +119,19 @@ def test_no_longer_than_any_driven_path():
         for k, u in zip(kinds, lengths):
             x, y, th = advance_nb(x, y, th, k, u, radius)
         assert reeds_shepp_length(start, (x, y, th), radius) <= radius * np.abs(lengths).sum() + 1e-9
+
+
+def test_the_cheap_upper_bound_is_never_below_the_length_and_is_it_where_an_lsl_word_wins():
+    rng = np.random.default_rng(16)
+    ties = 0
+    for x, y, phi in zip(rng.uniform(-4, 4, 20000), rng.uniform(-4, 4, 20000), rng.uniform(-PI, PI, 20000)):
+        length, family, *_ = _best(x, y, phi)
+        upper = rs_length_upper_nb(x, y, phi)
+        assert upper >= length
+        if family == 0:  # an L S L word is the shortest: the bound is exact
+            assert upper == length
+            ties += 1
+    assert ties > 100
 
 
 def test_every_formula_and_symmetry_wins_somewhere():

@@ -282,6 +282,23 @@ def rs_length_nb(x: float, y: float, phi: float) -> float:
 
 
 @njit(cache=True)
+def rs_length_upper_nb(x: float, y: float, phi: float) -> float:
+    """A cheap upper bound on :func:`rs_length_nb` (inf if none): the shortest valid L S L word of the four
+    symmetries (formula 8.1, one of the candidates the full solver takes the minimum over)."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    xs = (x, -x, x, -x)
+    ys = (y, y, -y, -y)
+    ps = (phi, -phi, -phi, phi)
+    ss = (sphi, -sphi, -sphi, sphi)
+    best = np.inf
+    for k in range(4):
+        ok, _, _, _, total = _lpsplp(xs[k], ys[k], ps[k], ss[k], cphi, 0.0, np.inf)
+        if ok and total < best:
+            best = total
+    return best
+
+
+@njit(cache=True)
 def rs_solve_nb(x: float, y: float, phi: float):
     """Shortest Reeds-Shepp path to goal (x, y, phi), unit radius, start frame.
 

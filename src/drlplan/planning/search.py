@@ -22,7 +22,7 @@ from numba.typed import Dict
 from drlplan.geometry.angles import wrap_angle_nb
 from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_nb
-from drlplan.geometry.reeds_shepp import rs_length_nb, rs_solve_nb
+from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
 
@@ -132,10 +132,23 @@ def heuristic(t, x, y, th, field, res2d, start, goal, radius, reverse, cell_ox, 
     row = int(math.floor((y + centre_offset * math.sin(th) - cell_oy) / res2d))
     d = obstacle_distance_nb(field[0], field[1], field[2], field[3], field[4], field[5], res2d, col, row)
     if t == 0:
-        return max(d, curve_length(x, y, th, goal[0], goal[1], goal[2], radius, reverse))
+        return _at_least_curve(d, x, y, th, goal[0], goal[1], goal[2], radius, reverse)
     if not math.isfinite(d):
         return d
-    return max(start_distance - d, curve_length(start[0], start[1], start[2], x, y, th, radius, reverse))
+    return _at_least_curve(start_distance - d, start[0], start[1], start[2], x, y, th, radius, reverse)
+
+
+@njit(cache=True)
+def _at_least_curve(d, ax, ay, ath, bx, by, bth, radius, reverse):
+    """``max(d, curve_length(a, b))``; the full Reeds-Shepp solve (about 1 us) is skipped when a cheap upper
+    bound of the length is already below ``d``, as it often is where obstacles force a detour."""
+    x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
+    if not reverse:
+        return max(d, radius * dubins_length_nb(x, y, phi))
+    # (the bound is no shorter than the straight line, so it is only worth computing past that)
+    if d > radius * math.hypot(x, y) and radius * rs_length_upper_nb(x, y, phi) < d * (1.0 - 1e-12):
+        return d
+    return max(d, radius * rs_length_nb(x, y, phi))
 
 
 @njit(cache=True)
