@@ -47,7 +47,6 @@ CANDIDATE_FIELDS = 6
 # Return codes of run_search.
 RUNNING, DONE, EXHAUSTED, ITERATION_LIMIT = range(4)
 BUCKET_SLOTS = 8
-SHOT_STRIDE = 8  # poses apart in the coarse pass of a shot's collision check
 
 
 @njit(cache=True)
@@ -203,23 +202,32 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
         cost += pr[P_CUSP]
     if cost >= max_cost:
         return False, np.inf, n, types, lengths
-    # Collision check along the curve, at most ``step`` metres apart: first every SHOT_STRIDE-th pose, then
-    # the rest, since most shots collide and a coarse pass finds that sooner.
+    # Collision check at poses at most ``step`` metres apart (segment i split into m[i] equal parts), in
+    # bisection order over their sequence (the middle first, then the quarters, ...): the ends are free tree
+    # nodes, and a shot that collides (most do) mostly does so in between, which this order reaches soonest.
     step = pr[P_STEP]
-    for coarse in (True, False):
-        px, py, pth = ax, ay, ath
-        for i in range(n):
-            if lengths[i] == 0.0:
-                continue
-            seg = abs(lengths[i]) * radius
-            m = max(1, int(math.ceil(seg / step)))
-            for j in range(1, m + 1):
-                if (j % SHOT_STRIDE == 0 or j == m) != coarse:
-                    continue
-                qx, qy, qth = advance_nb(px, py, pth, types[i], lengths[i] * (j / m), radius)
-                if _collides(qx, qy, qth, coll, cf, corners):
-                    return False, np.inf, n, types, lengths
+    seg_x, seg_y, seg_th = np.empty(n), np.empty(n), np.empty(n)
+    m = np.zeros(n, dtype=np.int64)
+    px, py, pth = ax, ay, ath
+    for i in range(n):
+        seg_x[i], seg_y[i], seg_th[i] = px, py, pth
+        if lengths[i] != 0.0:
+            m[i] = max(1, int(math.ceil(abs(lengths[i]) * radius / step)))
             px, py, pth = advance_nb(px, py, pth, types[i], lengths[i], radius)
+    count = int(m.sum())
+    span = 1
+    while 2 * span <= count:
+        span *= 2
+    while span >= 1:
+        for k in range(span, count + 1, 2 * span):  # the odd multiples of span: each pose once overall
+            i, j = 0, k
+            while j > m[i]:
+                j -= m[i]
+                i += 1
+            qx, qy, qth = advance_nb(seg_x[i], seg_y[i], seg_th[i], types[i], lengths[i] * (j / m[i]), radius)
+            if _collides(qx, qy, qth, coll, cf, corners):
+                return False, np.inf, n, types, lengths
+        span //= 2
     return True, cost, n, types, lengths
 
 
