@@ -254,6 +254,12 @@ def test_the_candidate_budget_is_wide_at_a_compressed_goal_and_narrow_at_an_open
     assert forced.stats["expansions"] > narrow.stats["expansions"] and len(forced.candidates) > 1
 
 
+def test_a_tiny_bridge_radius_keeps_the_partner_table_small():
+    scn = make_scenario("pocket", 2)
+    result = TwoWayHybridAStar(scn.grid, scn.vehicle, bridge_radius=1e-6).plan(scn.start, scn.goal)
+    assert result.success and result.stats["bridge_shots"] == 0
+
+
 def test_a_bridge_partner_rests_between_tries():
     scn = make_scenario("parking", 1)
     every_time = TwoWayHybridAStar(scn.grid, scn.vehicle, bridge_retry_interval=0).plan(scn.start, scn.goal)

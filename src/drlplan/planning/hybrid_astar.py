@@ -35,6 +35,7 @@ from drlplan.world.grid import OccupancyGrid
 
 CHUNK = 256  # expansions per call into the compiled core between clock checks
 HEURISTIC_CACHE = 4  # goals whose obstacle heuristic and compression test a planner keeps, for replanning
+MAX_BUCKETS = 1 << 16  # cells of the table of bridge partners, per tree, at most (about)
 MAX_ROUNDS = 20  # times the search resumes after all its candidates failed certification
 
 
@@ -259,11 +260,14 @@ class HybridAStar:
                                               int(math.floor((gy - g.origin[1]) / self.res2d))))
         bridge = p.bridge_radius or 4.0 * self.radius
         xmin, xmax, ymin, ymax = g.extent
-        bw, bh = max(1, math.ceil((xmax - xmin) / bridge)), max(1, math.ceil((ymax - ymin) / bridge))
+        # Bridge partners are looked up in the 3 x 3 buckets around a node, so a bucket is at least the bridge
+        # radius wide, and wider on big maps with a small radius to keep the table small.
+        bucket = max(bridge, math.sqrt((xmax - xmin) * (ymax - ymin) / MAX_BUCKETS))
+        bw, bh = max(1, math.ceil((xmax - xmin) / bucket)), max(1, math.ceil((ymax - ymin) / bucket))
         state["buckets"] = np.full((2, bw * bh, core.BUCKET_SLOTS), -1, dtype=np.int64)
         state["bcount"] = np.zeros((2, bw * bh), dtype=np.int64)
         gw, gh = math.ceil((xmax - xmin) / self.cell), math.ceil((ymax - ymin) / self.cell)
-        state["grid"] = (g.origin[0], g.origin[1], self.cell, gw, gh, p.angle_quantization_bins, bridge, bw, bh)
+        state["grid"] = (g.origin[0], g.origin[1], self.cell, gw, gh, p.angle_quantization_bins, bucket, bw, bh)
         cusp = self.radius if p.cusp_penalty is None else p.cusp_penalty
         pr = np.zeros(core.N_PARAMS)
         pr[core.P_REV], pr[core.P_NONSTRAIGHT], pr[core.P_CHANGE] = p.reverse_penalty, p.non_straight_penalty, \
