@@ -12,7 +12,7 @@ from scipy.sparse.csgraph import dijkstra
 from drlplan.errors import InputError
 from drlplan.geometry import reeds_shepp_path
 from drlplan.planning import (Certificate, HybridAStar, PlannerParams, TwoWayHybridAStar, certify, load_params,
-                              quality_score)
+                              path_metrics, quality_score)
 from drlplan.planning.heuristics import ObstacleHeuristic
 from drlplan.planning.motion import arc_offset, build_motion_table
 from drlplan.planning import search as core
@@ -134,21 +134,49 @@ def test_certifier_accepts_an_exact_path_and_rejects_broken_ones():
     a, b = (1.0, 1.5, 0.0), (5.0, 3.5, math.pi / 2)
     path = rs_samples(a, b, r)
     kw = dict(max_curvature=1 / r, spacing=0.05)
+
+    def failures(p, goal=b):
+        return " | ".join(certify(p, grid, CAR, a, goal, **kw).failures)
+
     assert certify(path, grid, CAR, a, b, **kw).ok
-    assert not certify(rs_samples(a, b, 0.7 * r), grid, CAR, a, b, **kw).ok  # too tight a turn
-    assert not certify(path[::3], grid, CAR, a, b, **kw).ok  # poses too far apart
+    assert "curvature" in failures(rs_samples(a, b, 0.7 * r))  # too tight a turn
+    assert "spacing" in failures(path[::3])  # poses too far apart
     flipped = path.copy()
     flipped[5:, 3] *= -1
-    assert not certify(flipped, grid, CAR, a, b, **kw).ok  # motion disagrees with the direction flags
+    assert "direction changes between distinct poses" in failures(flipped)
+    backwards = path.copy()
+    backwards[:, 3] = -1.0
+    assert "motion disagrees" in failures(backwards)
     kinked = path.copy()
     kinked[10:, 2] += 0.2
-    assert not certify(kinked, grid, CAR, a, b, **kw).ok  # heading jump
-    assert not certify(path, grid, CAR, a, (5.0, 3.6, math.pi / 2), **kw).ok  # does not reach the goal
+    assert "motion disagrees" in failures(kinked)  # a heading jump while moving
+    still = np.insert(path, 10, path[10], axis=0)
+    still[11:, 2] += 0.2
+    assert "heading jumps without motion" in failures(still)
+    assert "does not end" in failures(path, (5.0, 3.6, math.pi / 2))
     blocked = grid.data.copy()
     blocked[55:60, 70:75] = 100
     walled = OccupancyGrid(blocked, grid.resolution)
     cert = certify(path, walled, CAR, a, b, **kw)
     assert not cert.ok and any("collides" in f for f in cert.failures)
+
+
+def test_path_metrics_match_a_plain_numpy_reference():
+    rng = np.random.default_rng(5)
+    path = np.column_stack([np.cumsum(rng.normal(0, 0.05, (60, 2)), axis=0), rng.uniform(-4, 4, 60),
+                            rng.choice([-1.0, 1.0], 60)])
+    path[7] = path[6] * (1, 1, 1, -1)  # a cusp: the same pose, the other gear
+    d = np.diff(path, axis=0)
+    chord = np.hypot(d[:, 0], d[:, 1])
+    turn = np.abs((d[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+    kappa = np.where(chord > 1e-12, 2 * np.sin(turn / 2) / np.where(chord > 1e-12, chord, 1.0), 0.0)
+    m = path_metrics(path)
+    assert m["length"] == pytest.approx(chord.sum(), rel=1e-12)
+    assert m["reverse_length"] == pytest.approx(chord[path[1:, 3] < 0].sum(), rel=1e-12)
+    assert m["cusps"] == int((path[1:, 3] != path[:-1, 3]).sum())
+    assert m["max_curvature"] == pytest.approx(kappa.max(), rel=1e-12)
+    assert m["mean_curvature"] == pytest.approx((kappa * chord).sum() / chord.sum(), rel=1e-12)
+    assert m["total_turning"] == pytest.approx(turn.sum(), rel=1e-12)
 
 
 @pytest.mark.parametrize("planner", [HybridAStar, TwoWayHybridAStar])

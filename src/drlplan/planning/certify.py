@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drlplan.planning.metrics import step_geometry
+from drlplan.planning.metrics import (S_HEADING_ERROR, S_MAX_CURVATURE, S_MAX_SPACING, S_MOVING_FLIP,
+                                      S_STILL_TURN, step_summary_nb)
 from drlplan.world.collision import exact_collides_cells, exact_collides_polygons
 from drlplan.world.grid import OccupancyGrid
 
@@ -53,24 +54,17 @@ def certify(path: np.ndarray, grid: OccupancyGrid, vehicle, start, goal, *, max_
             or abs(_wrap(path[-1, 2] - g[2])) > yaw_tolerance + 1e-9:
         fails.append("path does not end within tolerance of the goal")
 
-    ds, dth, kappa = step_geometry(path)
-    if ds.size and ds.max() > spacing + SPACING_SLACK:
-        fails.append(f"pose spacing {ds.max():.4f} m exceeds {spacing:.4f} m")
-    if kappa.size and kappa.max() > max_curvature + CURVATURE_SLACK:
-        fails.append(f"curvature {kappa.max():.6f} exceeds the limit {max_curvature:.6f}")
-    moving = ds > 1e-12
-    if np.any(dth[~moving] > 1e-9):
+    steps = step_summary_nb(np.ascontiguousarray(path))
+    if steps[S_MAX_SPACING] > spacing + SPACING_SLACK:
+        fails.append(f"pose spacing {steps[S_MAX_SPACING]:.4f} m exceeds {spacing:.4f} m")
+    if steps[S_MAX_CURVATURE] > max_curvature + CURVATURE_SLACK:
+        fails.append(f"curvature {steps[S_MAX_CURVATURE]:.6f} exceeds the limit {max_curvature:.6f}")
+    if steps[S_STILL_TURN] > 1e-9:
         fails.append("heading jumps without motion")
-    flags = path[:, 3]
-    if np.any(moving & (flags[1:] != flags[:-1])):
+    if steps[S_MOVING_FLIP] > 0:
         fails.append("direction changes between distinct poses (a cusp must repeat its pose)")
-    if moving.any():
-        d = np.diff(path[:, :3], axis=0)[moving]
-        mean_heading = path[:-1, 2][moving] + 0.5 * _wrap(d[:, 2])
-        forward = np.where(flags[1:][moving] > 0, 0.0, math.pi)
-        err = np.abs(_wrap(np.arctan2(d[:, 1], d[:, 0]) - mean_heading - forward))
-        if err.max() > HEADING_SLACK:
-            fails.append(f"motion disagrees with heading or direction flags by {err.max():.2e} rad")
+    if steps[S_HEADING_ERROR] > HEADING_SLACK:
+        fails.append(f"motion disagrees with heading or direction flags by {steps[S_HEADING_ERROR]:.2e} rad")
 
     poses = path[:, :3]
     if grid.polygons is not None:
