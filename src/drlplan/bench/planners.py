@@ -8,7 +8,8 @@ Suites:
 * ``tpcap``: the 20 TPCAP parking cases, certified against the exact polygons (needs ``--data``);
 * ``nav2``: seeded start/goal pairs on Nav2's 100by100 benchmark maps, planned on a 0.1 m grid (``--data``).
 
-Times are the best of ``--repeats`` warm runs of the same (deterministic) plan, on one thread. With the
+Times are the best of ``--repeats`` (5) warm runs of the same (deterministic) plan, on one thread, the two
+planners taking turns run by run. With the
 ``ompl`` package installed, OMPL's AORRTC, RRT* and BIT* run the same cases with the same footprint check.
 Results: ``DIR/planners_SUITE.json`` (every run) and ``DIR/planners_SUITE.md`` (the tables).
 """
@@ -107,14 +108,21 @@ def _nav2_cases(data: Path | None, count: int):
                 yield f"{name}:{found - 1}", name, grid, car, poses[0], poses[1], {"max_planning_time": 5.0}
 
 
-def _run_ours(planner_cls, grid, car, start, goal, params: dict, repeats: int) -> dict:
-    planner = planner_cls(grid, car, PlannerParams(**params))
-    best, result = math.inf, None
+def _run_ours(grid, car, start, goal, params: dict, repeats: int) -> list[dict]:
+    """Rows of both planners on one case; their warm runs take turns, so that a burst of load elsewhere
+    on the machine hits both alike, and each keeps its best time."""
+    planners = [cls(grid, car, PlannerParams(**params)) for cls in PLANNERS.values()]
+    best, results = [math.inf] * len(planners), [None] * len(planners)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = planner.plan(start, goal)
-        best = min(best, time.perf_counter() - t0)
-    row = {"planner": planner_cls.name, "status": result.status, "time_s": best,
+        for k, planner in enumerate(planners):
+            t0 = time.perf_counter()
+            results[k] = planner.plan(start, goal)
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return [_row(planner.name, result, t, goal) for planner, result, t in zip(planners, results, best)]
+
+
+def _row(name: str, result, best: float, goal) -> dict:
+    row = {"planner": name, "status": result.status, "time_s": best,
            "expansions": result.stats["expansions"], "candidates": result.stats["candidates"],
            "expansions_per_s": result.stats["expansions"] / best if best > 0 else 0.0}
     if result.success:
@@ -132,8 +140,8 @@ def run_suite(suite: str, data: Path | None, repeats: int, count: int | None, wi
     """Run every case of ``suite`` with both planners (and OMPL's when asked); one row per run."""
     rows = []
     for case, group, grid, car, start, goal, params in _cases(suite, data, count):
-        for name, cls in PLANNERS.items():
-            rows.append({"case": case, "group": group, **_run_ours(cls, grid, car, start, goal, params, repeats)})
+        for row in _run_ours(grid, car, start, goal, params, repeats):
+            rows.append({"case": case, "group": group, **row})
         if with_ompl:
             for name in OMPL_PLANNERS:
                 rows.append({"case": case, "group": group,
@@ -227,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--suite", default="pocket", choices=SUITES + ("all",))
     parser.add_argument("--data", type=Path, default=None, help="data folder (maps/ros, parking/tpcap inside)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    parser.add_argument("--repeats", type=int, default=3, help="warm runs per plan; the best time is kept")
+    parser.add_argument("--repeats", type=int, default=5, help="warm runs per plan; the best time is kept")
     parser.add_argument("--cases", type=int, default=None, help="limit the number of cases per group")
     parser.add_argument("--no-ompl", action="store_true", help="skip OMPL's planners even when installed")
     parser.add_argument("--ompl-time", type=float, default=0.1, help="seconds given to each OMPL planner")
