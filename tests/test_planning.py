@@ -92,8 +92,9 @@ def test_bridge_reaches_its_target_exactly():
     planner = TwoWayHybridAStar(grid, CAR)
     pr = planner._initial_state((1.0, 1.0, 0.0), (6.0, 4.0, 2.0))["pr"]
     a, b = (1.2, 1.5, 0.3), (3.0, 2.4, -2.5)
-    ok, cost, n, types, lengths = core.shot(*a, *b, planner.radius, True, pr, planner.checker.arrays,
-                                            planner.checker.scalars, np.empty((4, 2)), 0.0, 0.0, np.inf)
+    types, lengths, work = core.new_shot_scratch()
+    ok, cost, n = core.shot(*a, *b, planner.radius, True, pr, planner.checker.arrays, planner.checker.scalars,
+                            np.empty((4, 2)), 0.0, 0.0, np.inf, types, lengths, work)
     assert ok
     path = reeds_shepp_path(a, b, planner.radius)
     assert np.allclose(path.end, b, atol=1e-9)
@@ -113,8 +114,8 @@ def test_bridge_reaches_its_target_exactly():
     # A cost bound at or below the curve's cost refuses it; one just above lets it through.
     args = (*a, *b, planner.radius, True, pr, planner.checker.arrays, planner.checker.scalars, np.empty((4, 2)),
             0.0, 0.0)
-    assert not core.shot(*args, cost)[0]
-    assert core.shot(*args, cost * (1 + 1e-9))[0]
+    assert not core.shot(*args, cost, types, lengths, work)[0]
+    assert core.shot(*args, cost * (1 + 1e-9), types, lengths, work)[0]
 
 
 def test_quality_score_by_hand():

@@ -155,10 +155,21 @@ def dubins_solve_nb(x: float, y: float, phi: float):
     Returns ``(n, types, lengths)`` with n = 3: segment kinds (int8[3], ``SEG_L/S/R``) and unit-radius lengths
     (float64[3], all >= 0).
     """
+    types = np.zeros(3, dtype=np.int8)
+    lengths = np.zeros(3)
+    return dubins_solve_into_nb(x, y, phi, types, lengths), types, lengths
+
+
+@njit(cache=True)
+def dubins_solve_into_nb(x: float, y: float, phi: float, types: np.ndarray, lengths: np.ndarray) -> int:
+    """:func:`dubins_solve_nb` writing into ``types`` and ``lengths`` (at least 3 long; entries past the
+    third are set to 0); returns n = 3."""
     _, w, t, p, q = _best(x, y, phi)
-    lengths = np.empty(3)
+    for i in range(types.shape[0]):
+        types[i] = _WORDS[w, i] if i < 3 else 0
+        lengths[i] = 0.0
     lengths[0], lengths[1], lengths[2] = t, p, q
-    return 3, _WORDS[w].copy(), lengths
+    return 3
 
 
 @njit(cache=True, parallel=True)

@@ -305,11 +305,22 @@ def rs_solve_nb(x: float, y: float, phi: float):
     Returns ``(n, types, lengths)``: the number of segments (3 to 5), their kinds (int8[5], ``SEG_L/S/R``) and
     signed unit-radius lengths (float64[5]); lengths below rounding noise are returned as 0.
     """
+    types = np.zeros(5, dtype=np.int8)
+    lengths = np.zeros(5)
+    n = rs_solve_into_nb(x, y, phi, types, lengths)
+    return n, types, lengths
+
+
+@njit(cache=True)
+def rs_solve_into_nb(x: float, y: float, phi: float, types: np.ndarray, lengths: np.ndarray) -> int:
+    """:func:`rs_solve_nb` writing into ``types`` (int8[5]) and ``lengths`` (float64[5]); returns n. Kernels
+    that solve many paths reuse the two arrays rather than allocate new ones."""
     _, k, sym, t, u, v = _best(x, y, phi)
     f, back = _FAMILIES[k, 0], _FAMILIES[k, 1]
     n = _WORD_SIZES[f]
-    types = _WORDS[f].copy()
-    lengths = np.zeros(5)
+    for i in range(5):
+        types[i] = _WORDS[f, i]
+        lengths[i] = 0.0
     if f <= 2:
         lengths[0], lengths[1], lengths[2] = t, u, v
     elif f <= 4:
@@ -326,9 +337,11 @@ def rs_solve_nb(x: float, y: float, phi: float):
         if abs(lengths[i]) < _NOISE:
             lengths[i] = 0.0
     if back:
-        types[:n] = types[:n][::-1].copy()
-        lengths[:n] = lengths[:n][::-1].copy()
-    return n, types, lengths
+        for i in range(n // 2):
+            j = n - 1 - i
+            types[i], types[j] = types[j], types[i]
+            lengths[i], lengths[j] = lengths[j], lengths[i]
+    return n
 
 
 @njit(cache=True, parallel=True)

@@ -140,7 +140,7 @@ def _run_until(blocked, dist, settled, heap, pos, size, res, target):
                     _heap_push(heap, pos, size, dist, nxt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def obstacle_distance_nb(blocked, dist, settled, heap, pos, size, res, col, row):
     """Lazy lookup of the 2D distance of cell (col, row), growing the wavefront as far as needed."""
     h, w = blocked.shape

@@ -21,8 +21,8 @@ from numba.typed import Dict
 
 from drlplan.geometry.angles import wrap_angle_nb
 from drlplan.geometry.curve_path import advance_nb, to_local_nb
-from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_nb
-from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_nb
+from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
+from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
 
@@ -106,7 +106,7 @@ def cell_key(x, y, th, ox, oy, cell, gw, gh, bins):
     return (iy * gw + ix) * bins + it
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _collides(x, y, th, coll, cf, corners):
     return pose_collides_nb(x, y, th, coll, cf, True, corners)
 
@@ -118,7 +118,7 @@ def curve_length(ax, ay, ath, bx, by, bth, radius, reverse):
     return radius * (rs_length_nb(x, y, phi) if reverse else dubins_length_nb(x, y, phi))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def heuristic(t, x, y, th, field, res2d, start, goal, radius, reverse, cell_ox, cell_oy, centre_offset,
               start_distance):
     """max(2D part, curve length of the rear axle) to tree t's target (the goal for tree 0, the start for 1).
@@ -166,27 +166,32 @@ def _motion_cost(length, kappa, direction, prev_kappa, prev_dir, has_prev, pr):
 
 
 @njit(cache=True)
-def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_in, dir_out, max_cost):
-    """Try the exact curve from pose a to pose b.
+def new_shot_scratch():
+    """The arrays :func:`shot` writes into: segment kinds int8[5], lengths float64[5], work float64[4, 5]."""
+    return np.zeros(5, dtype=np.int8), np.zeros(5), np.zeros((4, 5))
 
-    Returns ``(ok, cost, n, types, lengths)``; ``dir_in`` / ``dir_out`` are the directions driven into a and
-    out of b (0: none), charged a cusp penalty when the curve changes gear against them. A curve costing
-    ``max_cost`` or more is refused before its collision check.
+
+@njit(cache=True)
+def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_in, dir_out, max_cost, types,
+         lengths, work):
+    """Try the exact curve from pose a to pose b; its ``n`` segments are written into ``types`` and
+    ``lengths`` (unit radius), ``work`` is scratch (see :func:`new_shot_scratch`: kernels trying many shots
+    reuse the arrays rather than allocate).
+
+    Returns ``(ok, cost, n)``; ``dir_in`` / ``dir_out`` are the directions driven into a and out of b (0:
+    none), charged a cusp penalty when the curve changes gear against them. A curve costing ``max_cost`` or
+    more is refused before its collision check.
     """
     x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
-    types = np.zeros(5, dtype=np.int8)
-    lengths = np.zeros(5)
     if reverse:
-        n, ty, le = rs_solve_nb(x, y, phi)
+        n = rs_solve_into_nb(x, y, phi, types, lengths)
     else:
-        n, ty, le = dubins_solve_nb(x, y, phi)
+        n = dubins_solve_into_nb(x, y, phi, types, lengths)
     total = 0.0
     for i in range(n):
-        types[i] = ty[i]
-        lengths[i] = le[i]
-        total += abs(le[i])
+        total += abs(lengths[i])
     if total * radius > pr[P_MAXSHOT]:
-        return False, np.inf, n, types, lengths
+        return False, np.inf, n
     cost = 0.0
     prev_dir = dir_in
     prev_kappa = 0.0
@@ -201,34 +206,37 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
     if dir_out != 0.0 and has_prev and dir_out != prev_dir:
         cost += pr[P_CUSP]
     if cost >= max_cost:
-        return False, np.inf, n, types, lengths
-    # Collision check at poses at most ``step`` metres apart (segment i split into m[i] equal parts), in
+        return False, np.inf, n
+    # Collision check at poses at most ``step`` metres apart (segment i split into m_i equal parts), in
     # bisection order over their sequence (the middle first, then the quarters, ...): the ends are free tree
     # nodes, and a shot that collides (most do) mostly does so in between, which this order reaches soonest.
+    # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
-    seg_x, seg_y, seg_th = np.empty(n), np.empty(n), np.empty(n)
-    m = np.zeros(n, dtype=np.int64)
     px, py, pth = ax, ay, ath
+    count = 0
     for i in range(n):
-        seg_x[i], seg_y[i], seg_th[i] = px, py, pth
+        work[0, i], work[1, i], work[2, i] = px, py, pth
+        work[3, i] = 0.0
         if lengths[i] != 0.0:
-            m[i] = max(1, int(math.ceil(abs(lengths[i]) * radius / step)))
+            m_i = max(1, int(math.ceil(abs(lengths[i]) * radius / step)))
+            work[3, i] = m_i
+            count += m_i
             px, py, pth = advance_nb(px, py, pth, types[i], lengths[i], radius)
-    count = int(m.sum())
     span = 1
     while 2 * span <= count:
         span *= 2
     while span >= 1:
         for k in range(span, count + 1, 2 * span):  # the odd multiples of span: each pose once overall
             i, j = 0, k
-            while j > m[i]:
-                j -= m[i]
+            while j > work[3, i]:
+                j -= int(work[3, i])
                 i += 1
-            qx, qy, qth = advance_nb(seg_x[i], seg_y[i], seg_th[i], types[i], lengths[i] * (j / m[i]), radius)
+            qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (j / work[3, i]),
+                                     radius)
             if _collides(qx, qy, qth, coll, cf, corners):
-                return False, np.inf, n, types, lengths
+                return False, np.inf, n
         span //= 2
-    return True, cost, n, types, lengths
+    return True, cost, n
 
 
 @njit(cache=True)
@@ -275,23 +283,23 @@ def _bucket_add(buckets, bcount, t, b, node):
     bcount[t, b] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _node_dir(nodes, t, i, prim_dir):
     p = int(nodes[t, i, NPRIM])
     return 0.0 if p < 0 else prim_dir[p]
 
 
 @njit(cache=True)
-def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, coll, cf, corners,
+def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, coll, cf, corners, scratch,
               cand, ctypes, clens, gc, max_cost):
     """Bridge node i of tree t with node j of the other tree; record a candidate when it is free and the
-    joined path costs less than ``max_cost``."""
+    joined path costs less than ``max_cost``. ``scratch`` is :func:`new_shot_scratch`."""
+    types, lengths, work = scratch
     n0, n1 = (i, j) if t == 0 else (j, i)
-    a = nodes[0, n0]
-    b = nodes[1, n1]
-    ok, cost, n, types, lengths = shot(a[NX], a[NY], a[NTH], b[NX], b[NY], b[NTH], radius, reverse, pr, coll,
-                                       cf, corners, _node_dir(nodes, 0, n0, prim_dir),
-                                       _node_dir(nodes, 1, n1, prim_dir), max_cost - a[NG] - b[NG])
+    g0, g1 = nodes[0, n0, NG], nodes[1, n1, NG]
+    ok, cost, n = shot(nodes[0, n0, NX], nodes[0, n0, NY], nodes[0, n0, NTH], nodes[1, n1, NX], nodes[1, n1, NY],
+                       nodes[1, n1, NTH], radius, reverse, pr, coll, cf, corners, _node_dir(nodes, 0, n0, prim_dir),
+                       _node_dir(nodes, 1, n1, prim_dir), max_cost - g0 - g1, types, lengths, work)
     if start_goal_root:
         gc[G_SHOTS] += 1
     else:
@@ -300,14 +308,14 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
         bridge = 0.0
         for k in range(n):
             bridge += abs(lengths[k]) * radius
-        _add_candidate(cand, ctypes, clens, gc, n0, n1, a[NG] + b[NG] + cost, a[NLEN] + b[NLEN] + bridge, n,
-                       types, lengths)
+        _add_candidate(cand, ctypes, clens, gc, n0, n1, g0 + g1 + cost,
+                       nodes[0, n0, NLEN] + nodes[1, n1, NLEN] + bridge, n, types, lengths)
     return ok
 
 
 @njit(cache=True)
-def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand, ctypes,
-            clens, gc, best_j, best_d):
+def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, scratch, cand,
+            ctypes, clens, gc, best_j, best_d):
     """Try bridges from node i of tree t to the other tree's most promising recent nodes nearby."""
     ox, oy, _, _, _, _, bsize, bw, bh = grid
     x, y, th, g = nodes[t, i, NX], nodes[t, i, NY], nodes[t, i, NTH], nodes[t, i, NG]
@@ -318,8 +326,9 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
     bx = int(math.floor((x - ox) / bsize))
     by = int(math.floor((y - oy) / bsize))
     tries = int(pr[P_TRIES])
-    best_j[:tries] = -1  # scratch: the nearest partners so far, nearest first
-    best_d[:tries] = np.inf
+    for k in range(tries):  # scratch: the nearest partners so far, nearest first
+        best_j[k] = -1
+        best_d[k] = np.inf
     for yy in range(max(by - 1, 0), min(by + 2, bh)):
         for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
             b = yy * bw + xx
@@ -355,7 +364,7 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
         if best_j[k] < 0:
             break
         nodes[o, best_j[k], NTRIED] = gc[G_EXPANSIONS] + 1.0
-        _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, cand,
+        _try_join(t, i, nodes, prim_dir, best_j[k], False, radius, reverse, pr, coll, cf, corners, scratch, cand,
                   ctypes, clens, gc, best_cost)
 
 
@@ -367,6 +376,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     ITERATION_LIMIT."""
     ox, oy, cell, gw, gh, bins, bsize, bw, bh = grid
     corners = np.empty((4, 2))
+    scratch = new_shot_scratch()
     best_j = np.empty(BUCKET_SLOTS, dtype=np.int64)
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
@@ -399,30 +409,30 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
         closed[t, i] = True
         gc[G_EXPANSIONS] += 1
         tc[t, T_EXPANDED] += 1
-        node = nodes[t, i]
-        x, y, th, g = node[NX], node[NY], node[NTH], node[NG]
-        h_cells = node[NH] / cell
+        # (scalar reads: a view of the node row would cost an atomic reference count on every expansion)
+        x, y, th, g = nodes[t, i, NX], nodes[t, i, NY], nodes[t, i, NTH], nodes[t, i, NG]
+        h_cells = nodes[t, i, NH] / cell
         # Analytic expansion: a shot at the other tree's root, more often near it.
         tc[t, T_SINCE_SHOT] += 1
         if tc[t, T_SINCE_SHOT] >= max(1.0, math.floor(h_cells / max(pr[P_RATIO], 1e-9))):
             tc[t, T_SINCE_SHOT] = 0
-            _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, cand, ctypes,
-                      clens, gc, np.inf)
+            _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, scratch, cand,
+                      ctypes, clens, gc, np.inf)
         if two_way:
-            _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, cand,
-                    ctypes, clens, gc, best_j, best_d)
+            _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, scratch,
+                    cand, ctypes, clens, gc, best_j, best_d)
         # Successors.
-        p_in = int(node[NPRIM])
+        p_in = int(nodes[t, i, NPRIM])
+        len_in = nodes[t, i, NLEN]
         has_prev = p_in >= 0
         prev_kappa = prim_curv[p_in] if has_prev else 0.0
         prev_dir = prim_dir[p_in] if has_prev else 0.0
         c, s = math.cos(th), math.sin(th)
         sign = 1.0 if t == 0 else -1.0
+        last = prim_offs.shape[1] - 1
         for p in range(n_prims):
-            offs = prim_offs[p]
-            last = offs.shape[0] - 1
             # Tree 1 drives the primitive backward in time: (dx, dy, dtheta) -> (-dx, dy, -dtheta).
-            dxe, dye, dthe = sign * offs[last, 0], offs[last, 1], sign * offs[last, 2]
+            dxe, dye, dthe = sign * prim_offs[p, last, 0], prim_offs[p, last, 1], sign * prim_offs[p, last, 2]
             nx = x + c * dxe - s * dye
             ny = y + s * dxe + c * dye
             nth = wrap_angle_nb(th + dthe)
@@ -440,7 +450,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                     continue
             hit = False
             for q in range(last + 1):
-                qx, qy, qth = sign * offs[q, 0], offs[q, 1], sign * offs[q, 2]
+                qx, qy, qth = sign * prim_offs[p, q, 0], prim_offs[p, q, 1], sign * prim_offs[p, q, 2]
                 if _collides(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, coll, cf, corners):
                     hit = True
                     break
@@ -452,7 +462,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             k = int(tc[t, T_NODES])
             nodes[t, k, NX], nodes[t, k, NY], nodes[t, k, NTH] = nx, ny, nth
             nodes[t, k, NG], nodes[t, k, NH], nodes[t, k, NPARENT] = ng, h, i
-            nodes[t, k, NPRIM], nodes[t, k, NKEY], nodes[t, k, NLEN] = p, nkey, node[NLEN] + prim_len
+            nodes[t, k, NPRIM], nodes[t, k, NKEY], nodes[t, k, NLEN] = p, nkey, len_in + prim_len
             nodes[t, k, NTRIED] = 0.0
             closed[t, k] = False
             tc[t, T_NODES] = k + 1

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from drlplan.geometry.curve_path import sample_segments_nb
-from drlplan.planning.search import P_CUSP, P_NONSTRAIGHT, P_REV, shot
+from drlplan.planning.search import P_CUSP, P_NONSTRAIGHT, P_REV, new_shot_scratch, shot
 from drlplan.planning.path import heading_change
 
 #: At most this many anchors are used (the search for shortcuts is quadratic in them).
@@ -43,6 +43,7 @@ def anchor_rows(path: np.ndarray, spacing: float) -> np.ndarray:
 def _shortcuts(path, anchors, cum, radius, reverse, pr, coll, cf):
     m = anchors.shape[0]
     corners = np.empty((4, 2))
+    ty, le, work = new_shot_scratch()
     spans = np.full((m, 2), -1, dtype=np.int64)
     types = np.zeros((m, 5), dtype=np.int8)
     lengths = np.zeros((m, 5))
@@ -56,9 +57,8 @@ def _shortcuts(path, anchors, cum, radius, reverse, pr, coll, cf):
             ib = anchors[b]
             dir_in = path[ia - 1, 3] if ia > 0 else 0.0
             dir_out = path[ib + 1, 3] if ib + 1 < path.shape[0] else 0.0
-            ok, cost, n, ty, le = shot(path[ia, 0], path[ia, 1], path[ia, 2], path[ib, 0], path[ib, 1],
-                                       path[ib, 2], radius, reverse, pr, coll, cf, corners, dir_in, dir_out,
-                                       cum[ib] - cum[ia] - 1e-9)
+            ok, cost, n = shot(path[ia, 0], path[ia, 1], path[ia, 2], path[ib, 0], path[ib, 1], path[ib, 2], radius,
+                               reverse, pr, coll, cf, corners, dir_in, dir_out, cum[ib] - cum[ia] - 1e-9, ty, le, work)
             if ok:
                 spans[count, 0], spans[count, 1] = ia, ib
                 types[count], lengths[count], nseg[count] = ty, le, n

@@ -87,13 +87,23 @@ def exact_collides_polygons(polygons: list[np.ndarray], vehicle, poses, inflatio
     return _exact_polygons(p, verts, offsets, geom)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _corner_bounds(corners):
+    """(xmin, xmax, ymin, ymax) of 4 corners (scalar code: an array view here costs a reference count)."""
+    xmin = xmax = corners[0, 0]
+    ymin = ymax = corners[0, 1]
+    for k in range(1, 4):
+        xmin, xmax = min(xmin, corners[k, 0]), max(xmax, corners[k, 0])
+        ymin, ymax = min(ymin, corners[k, 1]), max(ymax, corners[k, 1])
+    return xmin, xmax, ymin, ymax
+
+
+@njit(cache=True, inline="always")
 def _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners):
     front, rear, hw = geom[0], geom[1], geom[2]
     rectangle_corners(x, y, th, front, rear, hw, corners)
     h, w = obstacles.shape
-    xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
-    ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+    xmin, xmax, ymin, ymax = _corner_bounds(corners)
     if xmin <= ox or ymin <= oy or xmax >= ox + w * res or ymax >= oy + h * res:
         return True
     c0 = int(math.floor((xmin - ox) / res))
@@ -142,8 +152,7 @@ def _exact_polygons(poses, verts, offsets, geom):
         bounds[k, 2], bounds[k, 3] = poly[:, 0].max(), poly[:, 1].max()
     for i in range(poses.shape[0]):
         rectangle_corners(poses[i, 0], poses[i, 1], poses[i, 2], geom[0], geom[1], geom[2], corners)
-        xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
-        ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+        xmin, xmax, ymin, ymax = _corner_bounds(corners)
         for k in range(m):
             if bounds[k, 0] > xmax or bounds[k, 2] < xmin or bounds[k, 1] > ymax or bounds[k, 3] < ymin:
                 continue
@@ -153,7 +162,7 @@ def _exact_polygons(poses, verts, offsets, geom):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lookup_one(dist, res, ox, oy, x, y):
     c = int(math.floor((x - ox) / res))
     r = int(math.floor((y - oy) / res))
@@ -171,10 +180,9 @@ def _bounds(verts: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rect_hits_polygons(corners, verts, offsets, bounds, extent):
-    xmin, xmax = corners[:, 0].min(), corners[:, 0].max()
-    ymin, ymax = corners[:, 1].min(), corners[:, 1].max()
+    xmin, xmax, ymin, ymax = _corner_bounds(corners)
     if xmin <= extent[0] or xmax >= extent[1] or ymin <= extent[2] or ymax >= extent[3]:
         return True
     for k in range(offsets.shape[0] - 1):
@@ -185,7 +193,7 @@ def _rect_hits_polygons(corners, verts, offsets, bounds, extent):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exact_hit_nb(x, y, th, arrays, scalars, corners):
     """Exact footprint test of one pose (cells, or polygons for polygon maps); the border is an obstacle."""
     _, obstacles, _, geom, verts, offsets, bounds, extent = arrays
@@ -196,7 +204,7 @@ def exact_hit_nb(x, y, th, arrays, scalars, corners):
     return _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pose_collides_nb(x, y, th, arrays, scalars, exact_fallback, corners):
     """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
     dist, _, disc_off, _, _, _, _, _ = arrays

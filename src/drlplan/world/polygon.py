@@ -57,7 +57,7 @@ def point_in_polygon(px, py, poly) -> bool:
     return inside
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def polygons_intersect(a, b) -> bool:
     """True if two simple polygons (closed sets) intersect: crossing edges or one inside the other."""
     na, nb = a.shape[0], b.shape[0]
@@ -71,7 +71,7 @@ def polygons_intersect(a, b) -> bool:
     return point_in_polygon(a[0, 0], a[0, 1], b) or point_in_polygon(b[0, 0], b[0, 1], a)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rectangle_corners(x, y, theta, front, rear, half_width, out):
     """Write the 4 corners of a rectangle spanning ``[-rear, front] x [-half_width, half_width]`` in the
     frame of pose (x, y, theta) into ``out`` (4, 2), counter-clockwise."""
