@@ -341,6 +341,21 @@ def test_same_input_same_output():
     assert runs[0].stats["expansions"] == runs[1].stats["expansions"]
 
 
+def test_a_reused_planner_plans_as_a_fresh_one():
+    """The planner keeps its search arrays between plans; nothing of one plan may leak into the next."""
+    small = make_scenario("pocket", 2)
+    for cls in (HybridAStar, TwoWayHybridAStar):
+        fresh = cls(small.grid, small.vehicle).plan(small.start, small.goal)
+        reused = cls(small.grid, small.vehicle)
+        assert reused.plan(small.goal, small.start).success  # another plan first, the other way round
+        again = reused.plan(small.start, small.goal)
+        assert np.array_equal(again.path, fresh.path)
+        assert again.stats["expansions"] == fresh.stats["expansions"]
+        assert [c.score for c in again.candidates] == [c.score for c in fresh.candidates]
+        for tree_a, tree_b in zip(again.trees, fresh.trees):
+            assert np.array_equal(tree_a, tree_b)
+
+
 def test_unreachable_goal_is_no_path_within_limits():
     data = np.zeros((80, 80), dtype=np.int8)
     data[[0, -1], :] = data[:, [0, -1]] = 100

@@ -8,8 +8,8 @@ Suites:
 * ``tpcap``: the 20 TPCAP parking cases, certified against the exact polygons (needs ``--data``);
 * ``nav2``: seeded start/goal pairs on Nav2's 100by100 benchmark maps, planned on a 0.1 m grid (``--data``).
 
-Times are the best of ``--repeats`` (5) warm runs of the same (deterministic) plan, on one thread, the two
-planners taking turns run by run. With the
+Times are the best of two rounds of ``--repeats`` (3) runs in a row of the same (deterministic) plan, on one
+thread, the planners' order swapped between rounds (``--repeats 1``: one cold run each). With the
 ``ompl`` package installed, OMPL's AORRTC, RRT* and BIT* run the same cases with the same footprint check.
 Results: ``DIR/planners_SUITE.json`` (every run) and ``DIR/planners_SUITE.md`` (the tables).
 """
@@ -109,15 +109,18 @@ def _nav2_cases(data: Path | None, count: int):
 
 
 def _run_ours(grid, car, start, goal, params: dict, repeats: int) -> list[dict]:
-    """Rows of both planners on one case; their warm runs take turns, so that a burst of load elsewhere
-    on the machine hits both alike, and each keeps its best time."""
+    """Rows of both planners on one case. Each planner runs ``repeats`` times in a row (warm, as a replanning
+    loop would; a sub-millisecond plan right after another planner's long search is slowed by cold caches),
+    in two rounds with the order swapped, so that a burst of load elsewhere on the machine does not hit one
+    planner only; each keeps its best time. One run (``repeats`` 1) is one cold plan each."""
     planners = [cls(grid, car, PlannerParams(**params)) for cls in PLANNERS.values()]
     best, results = [math.inf] * len(planners), [None] * len(planners)
-    for _ in range(repeats):
-        for k, planner in enumerate(planners):
-            t0 = time.perf_counter()
-            results[k] = planner.plan(start, goal)
-            best[k] = min(best[k], time.perf_counter() - t0)
+    for order in ([0, 1], [1, 0])[:1 if repeats == 1 else 2]:
+        for k in order:
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                results[k] = planners[k].plan(start, goal)
+                best[k] = min(best[k], time.perf_counter() - t0)
     return [_row(planner.name, result, t, goal) for planner, result, t in zip(planners, results, best)]
 
 
@@ -235,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--suite", default="pocket", choices=SUITES + ("all",))
     parser.add_argument("--data", type=Path, default=None, help="data folder (maps/ros, parking/tpcap inside)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    parser.add_argument("--repeats", type=int, default=5, help="warm runs per plan; the best time is kept")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="runs in a row per planner and round (two rounds); the best time is kept")
     parser.add_argument("--cases", type=int, default=None, help="limit the number of cases per group")
     parser.add_argument("--no-ompl", action="store_true", help="skip OMPL's planners even when installed")
     parser.add_argument("--ompl-time", type=float, default=0.1, help="seconds given to each OMPL planner")

@@ -117,9 +117,11 @@ class HybridAStar:
         self._blocked = _coarsen_all(blocked, factor)
         self._heuristics: dict[tuple[int, int], ObstacleHeuristic] = {}
         self._compressed_goals: dict[tuple[float, float, float], bool] = {}
-        # Node and heap slots per tree to start with: grown arrays are copies, so a replan starts as large as
-        # the last search grew (untouched zero pages cost nothing).
-        self._capacity = 4096
+        # The node and heap arrays (4096 slots per tree to start with, grown as a search needs) are kept for
+        # the next plan: every slot is written before it is read, and fresh arrays would cost page faults
+        # and cold caches on every replan. So a planner plans one request at a time (one per thread).
+        self._arrays = (np.empty((2, 4096, core.NODE_FIELDS)), np.empty((2, 4096), dtype=np.bool_),
+                        np.empty((2, 4096)), np.empty((2, 4096), dtype=np.int64))
         warm_up()
 
     # ------------------------------------------------------------------ public API
@@ -246,11 +248,10 @@ class HybridAStar:
 
     def _initial_state(self, start, goal) -> dict:
         p, g = self.params, self.grid
-        cap = self._capacity
-        nodes = np.zeros((2, cap, core.NODE_FIELDS))
+        nodes, closed, hkeys, hvals = self._arrays
+        closed[:, 0] = False  # the roots
         state = {
-            "nodes": nodes, "closed": np.zeros((2, cap), dtype=np.bool_),
-            "hkeys": np.zeros((2, cap)), "hvals": np.zeros((2, cap), dtype=np.int64),
+            "nodes": nodes, "closed": closed, "hkeys": hkeys, "hvals": hvals,
             "tc": np.zeros((2, core.TREE_COUNTERS), dtype=np.int64),
             "gc": np.zeros(core.GLOBAL_COUNTERS, dtype=np.int64),
             "visited": core.new_visited(),
@@ -332,7 +333,7 @@ class HybridAStar:
             extra = max(state["hkeys"].shape[1], need)
             state["hkeys"] = np.concatenate([state["hkeys"], np.zeros((2, extra))], axis=1)
             state["hvals"] = np.concatenate([state["hvals"], np.zeros((2, extra), dtype=np.int64)], axis=1)
-        self._capacity = max(self._capacity, state["nodes"].shape[1], state["hkeys"].shape[1])
+        self._arrays = (state["nodes"], state["closed"], state["hkeys"], state["hvals"])
 
     def _kernel_args(self, state: dict, start, goal) -> tuple:
         coll, cf = self.checker.arrays, self.checker.scalars
