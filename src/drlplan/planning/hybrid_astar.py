@@ -81,7 +81,11 @@ def warm_up() -> None:
 
 
 class HybridAStar:
-    """One-way Hybrid A*: a single tree from the start, analytic expansions to the goal."""
+    """One-way Hybrid A*: a single tree from the start, analytic expansions to the goal.
+
+    A planner keeps its search arrays and per-goal caches between plans, so it serves one request at a
+    time: give each thread its own.
+    """
 
     name = "hybrid-astar"
     two_way = False
