@@ -16,6 +16,13 @@ from numba import njit
 SQRT2 = math.sqrt(2.0)
 
 
+#: The wavefront's queue is a ring of buckets: distances in ``[k, k + 1)`` cells share bucket ``k``. An edge
+#: is 1 or sqrt(2) cells long, so no cell of a bucket can improve another of it (Dial's algorithm: the exact
+#: distances of Dijkstra's, each settled in O(1) instead of a heap's O(log n)), and a relaxation lands one or
+#: two buckets ahead: a ring of RING buckets holds the whole queue.
+RING = 4
+
+
 class ObstacleHeuristic:
     """Resumable Dijkstra distances (metres) from one goal cell over a grid's free cells."""
 
@@ -26,19 +33,20 @@ class ObstacleHeuristic:
         self.goal_cell = goal_cell
         self.dist = np.full(h * w, np.inf)
         self.settled = np.zeros(h * w, dtype=np.bool_)
-        self.heap = np.empty(h * w, dtype=np.int64)
-        self.pos = np.full(h * w, -1, dtype=np.int64)
-        self.size = np.zeros(1, dtype=np.int64)
+        self.ring = np.empty((RING, h * w), dtype=np.int32)  # cells queued in each bucket of the ring
+        self.bucket = np.full(h * w, -1, dtype=np.int64)  # the bucket a cell was last queued in
+        # counts of the RING buckets, then the current bucket and the read position in it
+        self.queue = np.zeros(RING + 2, dtype=np.int64)
         col, row = goal_cell
         if 0 <= row < h and 0 <= col < w and not self.blocked[row, col]:
             g = row * w + col
             self.dist[g] = 0.0
-            _heap_push(self.heap, self.pos, self.size, self.dist, g)
+            _enqueue(self.ring, self.bucket, self.queue, g, 0)
 
     @property
     def state(self) -> tuple:
         """The arrays the numba search kernels take, in order."""
-        return (self.blocked, self.dist, self.settled, self.heap, self.pos, self.size)
+        return (self.blocked, self.dist, self.settled, self.ring, self.bucket, self.queue)
 
     def distance(self, col: int, row: int) -> float:
         """Shortest 2D distance (m) from the goal to cell (col, row); inf if unreachable or blocked."""
@@ -50,75 +58,41 @@ class ObstacleHeuristic:
         return self.dist.reshape(self.blocked.shape).copy()
 
 
-@njit(cache=True)
-def _sift_up(heap, pos, dist, i):
-    item = heap[i]
-    key = dist[item]
-    while i > 0:
-        parent = (i - 1) >> 1
-        other = heap[parent]
-        if dist[other] <= key:
-            break
-        heap[i] = other
-        pos[other] = i
-        i = parent
-    heap[i] = item
-    pos[item] = i
+@njit(cache=True, inline="always")
+def _enqueue(ring, bucket, queue, cell, k):
+    if bucket[cell] == k:
+        return  # already queued there: it is read with its current (lower) distance
+    slot = k % RING
+    ring[slot, queue[slot]] = cell
+    queue[slot] += 1
+    bucket[cell] = k
 
 
 @njit(cache=True)
-def _sift_down(heap, pos, dist, n, i):
-    item = heap[i]
-    key = dist[item]
-    while True:
-        child = 2 * i + 1
-        if child >= n:
-            break
-        if child + 1 < n and dist[heap[child + 1]] < dist[heap[child]]:
-            child += 1
-        if dist[heap[child]] >= key:
-            break
-        heap[i] = heap[child]
-        pos[heap[i]] = i
-        i = child
-    heap[i] = item
-    pos[item] = i
-
-
-@njit(cache=True)
-def _heap_push(heap, pos, size, dist, item):
-    if pos[item] >= 0:  # already queued: its key decreased
-        _sift_up(heap, pos, dist, pos[item])
-        return
-    n = size[0]
-    heap[n] = item
-    pos[item] = n
-    size[0] = n + 1
-    _sift_up(heap, pos, dist, n)
-
-
-@njit(cache=True)
-def _heap_pop(heap, pos, size, dist):
-    top = heap[0]
-    n = size[0] - 1
-    size[0] = n
-    pos[top] = -2  # popped: settled for good
-    if n > 0:
-        heap[0] = heap[n]
-        pos[heap[0]] = 0
-        _sift_down(heap, pos, dist, n, 0)
-    return top
-
-
-@njit(cache=True)
-def _run_until(blocked, dist, settled, heap, pos, size, res, target):
+def _run_until(blocked, dist, settled, ring, bucket, queue, res, target):
     """Settle cells in order of distance until ``target`` is settled (or the queue empties; -1: all)."""
     h, w = blocked.shape
     diag = res * SQRT2
-    while size[0] > 0:
+    inv = 1.0 / res
+    while True:
         if target >= 0 and settled[target]:
             return
-        cur = _heap_pop(heap, pos, size, dist)
+        k = queue[RING]
+        slot = k % RING
+        if queue[RING + 1] >= queue[slot]:  # this bucket is done: on to the next, unless all are empty
+            queue[slot] = 0
+            queue[RING + 1] = 0
+            empty = True
+            for j in range(RING):
+                empty = empty and queue[j] == 0
+            if empty:
+                return
+            queue[RING] = k + 1
+            continue
+        cur = ring[slot, queue[RING + 1]]
+        queue[RING + 1] += 1
+        if settled[cur]:
+            continue  # queued again after it was settled from a bucket before
         settled[cur] = True
         r, c = cur // w, cur % w
         d0 = dist[cur]
@@ -137,16 +111,17 @@ def _run_until(blocked, dist, settled, heap, pos, size, res, target):
                 nd = d0 + (diag if dr != 0 and dc != 0 else res)
                 if nd < dist[nxt]:
                     dist[nxt] = nd
-                    _heap_push(heap, pos, size, dist, nxt)
+                    # at least the next bucket, whatever the rounding of nd / res
+                    _enqueue(ring, bucket, queue, nxt, max(int(nd * inv), k + 1))
 
 
 @njit(cache=True, inline="always")
-def obstacle_distance_nb(blocked, dist, settled, heap, pos, size, res, col, row):
+def obstacle_distance_nb(blocked, dist, settled, ring, bucket, queue, res, col, row):
     """Lazy lookup of the 2D distance of cell (col, row), growing the wavefront as far as needed."""
     h, w = blocked.shape
     if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
         return np.inf
     cell = row * w + col
     if not settled[cell]:
-        _run_until(blocked, dist, settled, heap, pos, size, res, cell)
+        _run_until(blocked, dist, settled, ring, bucket, queue, res, cell)
     return dist[cell]
