@@ -23,7 +23,8 @@ SECTIONS = [
                                    "from Python."),
     ("planners_tpcap.md", "**TPCAP parking** — `drlplan bench planners --suite tpcap --data DATA`: the 20 cases, "
                           "certified against the exact polygons."),
-    ("planners_nav2.md", "**Nav2 benchmark maps** — `drlplan bench planners --suite nav2 --data DATA`: 100 seeded "
+    ("planners_nav2.md", "**Nav2 benchmark maps** — `drlplan bench planners --suite nav2 --data DATA --repeats 1 "
+                         "--no-ompl`: 100 seeded "
                          "valid start/goal pairs (random headings) per map, the default robot, planned on the maps "
                          "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
     ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum --threads 2`: RL-Zoo settings, 20k "
