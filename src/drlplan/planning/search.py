@@ -24,7 +24,7 @@ from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
-from drlplan.world.collision import pose_clearance_nb, pose_collides_nb
+from drlplan.world.collision import discs_clear_nb, exact_hit_nb, pose_clearance_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 # NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
@@ -56,7 +56,7 @@ def new_visited():
             Dict.empty(key_type=types.int64, value_type=types.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _heap_push(keys, vals, tc, t, key, val):
     i = int(tc[t, T_HEAP])
     tc[t, T_HEAP] = i + 1
@@ -71,7 +71,7 @@ def _heap_push(keys, vals, tc, t, key, val):
     vals[t, i] = val
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _heap_pop(keys, vals, tc, t):
     top = vals[t, 0]
     n = int(tc[t, T_HEAP]) - 1
@@ -95,7 +95,7 @@ def _heap_pop(keys, vals, tc, t):
     return top
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cell_key(x, y, th, ox, oy, cell, gw, gh, bins):
     """Search-cell index of a pose, or -1 outside the search grid."""
     ix = int(math.floor((x - ox) / cell))
@@ -107,11 +107,6 @@ def cell_key(x, y, th, ox, oy, cell, gw, gh, bins):
 
 
 @njit(cache=True, inline="always")
-def _collides(x, y, th, coll, cf, corners):
-    return pose_collides_nb(x, y, th, coll, cf, True, corners)
-
-
-@njit(cache=True)
 def curve_length(ax, ay, ath, bx, by, bth, radius, reverse):
     """Obstacle-free Reeds-Shepp (``reverse``) or Dubins length (m) from pose a to pose b."""
     x, y, phi = to_local_nb(ax, ay, ath, bx, by, bth, radius)
@@ -137,7 +132,7 @@ def heuristic(t, x, y, th, field, res2d, start, goal, radius, reverse, cell_ox, 
     return _at_least_curve(start_distance - d, start[0], start[1], start[2], x, y, th, radius, reverse)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _at_least_curve(d, ax, ay, ath, bx, by, bth, radius, reverse):
     """``max(d, curve_length(a, b))``; the full Reeds-Shepp solve (about 1 us) is skipped when a cheap upper
     bound of the length is already below ``d``, as it often is where obstacles force a detour."""
@@ -150,7 +145,7 @@ def _at_least_curve(d, ax, ay, ath, bx, by, bth, radius, reverse):
     return max(d, radius * rs_length_nb(x, y, phi))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _motion_cost(length, kappa, direction, prev_kappa, prev_dir, has_prev, pr):
     mult = 1.0
     if kappa != 0.0:
@@ -212,6 +207,7 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
     # nodes, and a shot that collides (most do) mostly does so in between, which this order reaches soonest.
     # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
+    dist, discs = coll[0], coll[2]
     px, py, pth = ax, ay, ath
     count = 0
     for i in range(n):
@@ -233,13 +229,13 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
                 i += 1
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (j / work[3, i]),
                                      radius)
-            if _collides(qx, qy, qth, coll, cf, corners):
+            if not discs_clear_nb(qx, qy, qth, dist, discs, cf) and exact_hit_nb(qx, qy, qth, coll, cf, corners):
                 return False, np.inf, n
         span //= 2
     return True, cost, n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, length, n, types, lengths):
     k = int(gc[G_CANDIDATES])
     for i in range(k):  # the same path found twice is not a new candidate
@@ -257,7 +253,7 @@ def _add_candidate(cand, ctypes, clens, gc, n0, n1, cost, length, n, types, leng
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _shortest(cand, gc):
     best = np.inf
     for k in range(int(gc[G_CANDIDATES])):
@@ -265,7 +261,7 @@ def _shortest(cand, gc):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bucket_index(x, y, ox, oy, size, bw, bh):
     bx = int(math.floor((x - ox) / size))
     by = int(math.floor((y - oy) / size))
@@ -274,7 +270,7 @@ def _bucket_index(x, y, ox, oy, size, bw, bh):
     return by * bw + bx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bucket_add(buckets, bcount, t, b, node):
     if b < 0:
         return
@@ -289,7 +285,7 @@ def _node_dir(nodes, t, i, prim_dir):
     return 0.0 if p < 0 else prim_dir[p]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, coll, cf, corners, scratch,
               cand, ctypes, clens, gc, max_cost):
     """Bridge node i of tree t with node j of the other tree; record a candidate when it is free and the
@@ -313,7 +309,7 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, scratch, cand,
             ctypes, clens, gc, best_j, best_d):
     """Try bridges from node i of tree t to the other tree's most promising recent nodes nearby."""
@@ -377,6 +373,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     ox, oy, cell, gw, gh, bins, bsize, bw, bh = grid
     corners = np.empty((4, 2))
     scratch = new_shot_scratch()
+    dist, discs = coll[0], coll[2]
     best_j = np.empty(BUCKET_SLOTS, dtype=np.int64)
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
@@ -451,7 +448,8 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             hit = False
             for q in range(last + 1):
                 qx, qy, qth = sign * prim_offs[p, q, 0], prim_offs[p, q, 1], sign * prim_offs[p, q, 2]
-                if _collides(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, coll, cf, corners):
+                px, py, pth = x + c * qx - s * qy, y + s * qx + c * qy, th + qth
+                if not discs_clear_nb(px, py, pth, dist, discs, cf) and exact_hit_nb(px, py, pth, coll, cf, corners):
                     hit = True
                     break
             if hit:

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from drlplan.world.grid import OccupancyGrid
-from drlplan.world.polygon import pack_polygons, polygons_intersect, rectangle_corners
+from drlplan.world.polygon import pack_polygons, polygon_rows_intersect, rectangle_corners
 
 
 def _as_poses(poses) -> np.ndarray:
@@ -156,7 +156,7 @@ def _exact_polygons(poses, verts, offsets, geom):
         for k in range(m):
             if bounds[k, 0] > xmax or bounds[k, 2] < xmin or bounds[k, 1] > ymax or bounds[k, 3] < ymin:
                 continue
-            if polygons_intersect(corners, verts[offsets[k]:offsets[k + 1]]):
+            if polygon_rows_intersect(corners, verts, offsets[k], offsets[k + 1]):
                 out[i] = True
                 break
     return out
@@ -188,12 +188,12 @@ def _rect_hits_polygons(corners, verts, offsets, bounds, extent):
     for k in range(offsets.shape[0] - 1):
         if bounds[k, 0] > xmax or bounds[k, 2] < xmin or bounds[k, 1] > ymax or bounds[k, 3] < ymin:
             continue
-        if polygons_intersect(corners, verts[offsets[k]:offsets[k + 1]]):
+        if polygon_rows_intersect(corners, verts, offsets[k], offsets[k + 1]):
             return True
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def exact_hit_nb(x, y, th, arrays, scalars, corners):
     """Exact footprint test of one pose (cells, or polygons for polygon maps); the border is an obstacle."""
     _, obstacles, _, geom, verts, offsets, bounds, extent = arrays
@@ -205,18 +205,26 @@ def exact_hit_nb(x, y, th, arrays, scalars, corners):
 
 
 @njit(cache=True, inline="always")
-def pose_collides_nb(x, y, th, arrays, scalars, exact_fallback, corners):
-    """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
-    dist, _, disc_off, _, _, _, _, _ = arrays
+def discs_clear_nb(x, y, th, dist, disc_off, scalars) -> bool:
+    """The fast test's first stage: True when the discs covering the footprint are all clear of obstacles.
+
+    Loops that test many poses call this with the two arrays it reads and :func:`exact_hit_nb` only when it
+    cannot decide: in compiled code every array handed to an inlined helper costs an atomic reference count.
+    """
     res, ox, oy, margin, radius, _ = scalars
     c, s = math.cos(th), math.sin(th)
     for k in range(disc_off.shape[0]):
-        d = _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin
-        if d <= radius:
-            if exact_fallback:
-                return exact_hit_nb(x, y, th, arrays, scalars, corners)
-            return True
-    return False
+        if _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin <= radius:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def pose_collides_nb(x, y, th, arrays, scalars, exact_fallback, corners):
+    """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
+    if discs_clear_nb(x, y, th, arrays[0], arrays[2], scalars):
+        return False
+    return exact_hit_nb(x, y, th, arrays, scalars, corners) if exact_fallback else True
 
 
 @njit(cache=True)

@@ -43,12 +43,16 @@ def segments_intersect(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
 @njit(cache=True)
 def point_in_polygon(px, py, poly) -> bool:
     """Even-odd test of a point against a simple polygon (boundary points may go either way)."""
+    return _point_in_rows(px, py, poly, 0, poly.shape[0])
+
+
+@njit(cache=True, inline="always")
+def _point_in_rows(px, py, verts, start, end) -> bool:
     inside = False
-    n = poly.shape[0]
-    j = n - 1
-    for i in range(n):
-        xi, yi = poly[i, 0], poly[i, 1]
-        xj, yj = poly[j, 0], poly[j, 1]
+    j = end - 1
+    for i in range(start, end):
+        xi, yi = verts[i, 0], verts[i, 1]
+        xj, yj = verts[j, 0], verts[j, 1]
         if (yi > py) != (yj > py):
             xcross = xi + (py - yi) * (xj - xi) / (yj - yi)
             if px < xcross:
@@ -60,15 +64,23 @@ def point_in_polygon(px, py, poly) -> bool:
 @njit(cache=True, inline="always")
 def polygons_intersect(a, b) -> bool:
     """True if two simple polygons (closed sets) intersect: crossing edges or one inside the other."""
-    na, nb = a.shape[0], b.shape[0]
+    return polygon_rows_intersect(a, b, 0, b.shape[0])
+
+
+@njit(cache=True, inline="always")
+def polygon_rows_intersect(a, verts, start, end) -> bool:
+    """:func:`polygons_intersect` of ``a`` and the polygon ``verts[start:end]``, read in place (in compiled
+    loops a slice is a new array view, which costs an atomic reference count)."""
+    na, nb = a.shape[0], end - start
     for i in range(na):
         i2 = (i + 1) % na
         for j in range(nb):
-            j2 = (j + 1) % nb
+            j1, j2 = start + j, start + (j + 1) % nb
             if segments_intersect(a[i, 0], a[i, 1], a[i2, 0], a[i2, 1],
-                                  b[j, 0], b[j, 1], b[j2, 0], b[j2, 1]):
+                                  verts[j1, 0], verts[j1, 1], verts[j2, 0], verts[j2, 1]):
                 return True
-    return point_in_polygon(a[0, 0], a[0, 1], b) or point_in_polygon(b[0, 0], b[0, 1], a)
+    return _point_in_rows(a[0, 0], a[0, 1], verts, start, end) or \
+        _point_in_rows(verts[start, 0], verts[start, 1], a, 0, na)
 
 
 @njit(cache=True, inline="always")
