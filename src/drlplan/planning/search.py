@@ -122,14 +122,33 @@ def heuristic(t, x, y, th, field, res2d, start, goal, radius, reverse, cell_ox, 
     from the start instead; by the triangle inequality ``D(start, n) >= D(start, goal) - D(n, goal)``, so one
     wavefront serves both trees (``start_distance`` is ``D(start, goal)``).
     """
-    col = int(math.floor((x + centre_offset * math.cos(th) - cell_ox) / res2d))
-    row = int(math.floor((y + centre_offset * math.sin(th) - cell_oy) / res2d))
+    col, row = _centre_cell(x, y, th, res2d, cell_ox, cell_oy, centre_offset)
     d = obstacle_distance_nb(field[0], field[1], field[2], field[3], field[4], field[5], res2d, col, row)
+    return _combine(t, d, x, y, th, start[0], start[1], start[2], goal[0], goal[1], goal[2], radius, reverse,
+                    start_distance)
+
+
+@njit(cache=True, inline="always")
+def _centre_cell(x, y, th, res2d, cell_ox, cell_oy, centre_offset):
+    return (int(math.floor((x + centre_offset * math.cos(th) - cell_ox) / res2d)),
+            int(math.floor((y + centre_offset * math.sin(th) - cell_oy) / res2d)))
+
+
+@njit(cache=True, inline="always")
+def _combine(t, d, x, y, th, sx, sy, sth, gx, gy, gth, radius, reverse, start_distance):
+    """:func:`heuristic` once the 2D distance ``d`` of the node's centre cell is known."""
     if t == 0:
-        return _at_least_curve(d, x, y, th, goal[0], goal[1], goal[2], radius, reverse)
+        return _at_least_curve(d, x, y, th, gx, gy, gth, radius, reverse)
     if not math.isfinite(d):
         return d
-    return _at_least_curve(start_distance - d, start[0], start[1], start[2], x, y, th, radius, reverse)
+    return _at_least_curve(start_distance - d, sx, sy, sth, x, y, th, radius, reverse)
+
+
+@njit(cache=True)
+def _grown_distance(field, res2d, col, row):
+    """The wavefront's distance of a cell it has not settled yet (grown as far as needed; not inlined: the
+    search's hot loop reads settled cells itself, see run_search)."""
+    return obstacle_distance_nb(field[0], field[1], field[2], field[3], field[4], field[5], res2d, col, row)
 
 
 @njit(cache=True, inline="always")
@@ -374,6 +393,9 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     corners = np.empty((4, 2))
     scratch = new_shot_scratch()
     dist, discs = coll[0], coll[2]
+    h_dist, h_settled = field[1], field[2]
+    h_rows, h_cols = field[0].shape
+    sx, sy, sth, gx, gy, gth = start[0], start[1], start[2], goal[0], goal[1], goal[2]
     best_j = np.empty(BUCKET_SLOTS, dtype=np.int64)
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
@@ -454,7 +476,14 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                     break
             if hit:
                 continue
-            h = heuristic(t, nx, ny, nth, field, res2d, start, goal, radius, reverse, ox, oy, pr[P_HOFF], pr[P_D0START])
+            # The heuristic, reading the wavefront's settled cells directly (each array handed to a helper in
+            # this loop costs an atomic reference count) and growing it only when needed.
+            col, row = _centre_cell(nx, ny, nth, res2d, ox, oy, pr[P_HOFF])
+            if 0 <= row < h_rows and 0 <= col < h_cols and h_settled[row * h_cols + col]:
+                d2 = h_dist[row * h_cols + col]
+            else:
+                d2 = _grown_distance(field, res2d, col, row)
+            h = _combine(t, d2, nx, ny, nth, sx, sy, sth, gx, gy, gth, radius, reverse, pr[P_D0START])
             if not math.isfinite(h):
                 continue
             k = int(tc[t, T_NODES])
