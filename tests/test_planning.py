@@ -277,7 +277,8 @@ def test_the_candidate_budget_is_wide_at_a_compressed_goal_and_narrow_at_an_open
     assert wide.candidates[0].found_at_expansion > 1.3 * first  # the best came late
     narrow = TwoWayHybridAStar(clutter.grid, clutter.vehicle).plan(clutter.start, clutter.goal)
     assert narrow.success
-    assert narrow.stats["expansions"] <= math.ceil(1.02 * narrow.stats["first_solution_expansions"])
+    factor = PlannerParams().open_goal_candidate_factor
+    assert factor < 1.1 and narrow.stats["expansions"] <= math.ceil(factor * narrow.stats["first_solution_expansions"])
     forced = TwoWayHybridAStar(clutter.grid, clutter.vehicle, candidate_expansion_factor=1.5).plan(
         clutter.start, clutter.goal)
     assert forced.stats["expansions"] > narrow.stats["expansions"] and len(forced.candidates) > 1

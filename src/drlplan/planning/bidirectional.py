@@ -7,7 +7,7 @@ root. Every collision-free bridge is a candidate. The search does not stop at th
 until ``max_candidates`` distinct candidates are found, the expansions reach
 ``candidate_expansion_factor`` times those of the first solution (an expansion budget rather than a clock,
 so that the same input always gives the same output; by default 1.5 at a locally compressed goal, where
-later candidates often beat the first by 5-20 %, and 1.02 at an open one, where they are near copies of it),
+later candidates often beat the first by 5-20 %, and 1.01 at an open one, where they are near copies of it),
 or the shortest candidate comes within ``candidate_gap_tolerance`` of the start's heuristic, an estimate of
 the shortest possible path (no later candidate could be much shorter). Candidates are scored by
 :func:`drlplan.planning.metrics.quality_score` and certified from the best score down until one passes,

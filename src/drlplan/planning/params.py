@@ -73,7 +73,7 @@ class PlannerParams:
     # tree's share (later candidates pay off at compressed goals, while at open ones they are near copies)
     candidate_expansion_factor: float | None = None
     compressed_goal_candidate_factor: float = 1.5  # the automatic factor at a compressed goal ...
-    open_goal_candidate_factor: float = 1.02  # ... and elsewhere
+    open_goal_candidate_factor: float = 1.01  # ... and elsewhere
     # ... or once the shortest candidate is within this fraction of the start's heuristic (an estimate of the
     # shortest possible path: later candidates could hardly be shorter)
     candidate_gap_tolerance: float = 0.1
@@ -85,7 +85,7 @@ class PlannerParams:
     # the goal is locally compressed (most car-length moves out of it collide), low otherwise.
     goal_tree_share: float | None = None
     compressed_goal_share: float = 0.5  # the automatic share at a compressed goal ...
-    open_goal_share: float = 0.02  # ... and elsewhere
+    open_goal_share: float = 0.01  # ... and elsewhere
     # --- candidate quality score: length + w_rev*reverse + w_cusp*cusps + w_curv*mean|k|*R ... ---
     score_reverse_weight: float = 1.0  # per metre driven backwards (on top of its length)
     score_cusp_weight: float | None = None  # per cusp; None: the turning radius
