@@ -329,15 +329,19 @@ def _try_join(t, i, nodes, prim_dir, j, start_goal_root, radius, reverse, pr, co
 
 
 @njit(cache=True, inline="always")
-def _partners_near(bcount, o, x, y, ox, oy, bsize, bw, bh):
-    """Whether tree o has nodes in the 3 x 3 buckets around (x, y): most expansions of a big tree have none of
-    a small one nearby, and then :func:`_bridge` (with its many arrays) is not entered at all."""
+def _partners_near(buckets, bcount, nodes, o, x, y, ox, oy, bsize, bw, bh, reach):
+    """Whether tree o has a node (other than its root) within ``reach`` of (x, y) in the 3 x 3 buckets around
+    it: most expansions of a big tree have none of a small one nearby, and then :func:`_bridge` (with its many
+    arrays, each an atomic reference count) is not entered at all."""
     bx = int(math.floor((x - ox) / bsize))
     by = int(math.floor((y - oy) / bsize))
     for yy in range(max(by - 1, 0), min(by + 2, bh)):
         for xx in range(max(bx - 1, 0), min(bx + 2, bw)):
-            if bcount[o, yy * bw + xx] > 0:
-                return True
+            b = yy * bw + xx
+            for k in range(min(bcount[o, b], BUCKET_SLOTS)):
+                j = buckets[o, b, k]
+                if j != 0 and math.hypot(nodes[o, j, NX] - x, nodes[o, j, NY] - y) <= reach:
+                    return True
     return False
 
 
@@ -450,7 +454,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             tc[t, T_SINCE_SHOT] = 0
             _try_join(t, i, nodes, prim_dir, 0, True, radius, reverse, pr, coll, cf, corners, scratch, cand,
                       ctypes, clens, gc, np.inf)
-        if two_way and _partners_near(bcount, 1 - t, x, y, ox, oy, bsize, bw, bh):
+        if two_way and _partners_near(buckets, bcount, nodes, 1 - t, x, y, ox, oy, bsize, bw, bh, pr[P_BRIDGE_R]):
             _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, coll, cf, corners, scratch,
                     cand, ctypes, clens, gc, best_j, best_d)
         # Successors.
