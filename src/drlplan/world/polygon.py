@@ -40,14 +40,10 @@ def segments_intersect(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
     return False
 
 
-@njit(cache=True)
-def point_in_polygon(px, py, poly) -> bool:
-    """Even-odd test of a point against a simple polygon (boundary points may go either way)."""
-    return _point_in_rows(px, py, poly, 0, poly.shape[0])
-
-
 @njit(cache=True, inline="always")
 def _point_in_rows(px, py, verts, start, end) -> bool:
+    """Even-odd test of a point against the simple polygon ``verts[start:end]`` (boundary points may go
+    either way)."""
     inside = False
     j = end - 1
     for i in range(start, end):
