@@ -9,6 +9,11 @@ root. Every collision-free bridge is a candidate path ``start -> node0 -> bridge
 
 :func:`run_search` expands up to ``chunk`` nodes and returns, so the Python driver can check the clock and
 grow the arrays between calls. All state lives in the arrays passed in.
+
+Speed: in compiled code every array handed to a function (inlined or not), and every view of one, costs an
+atomic reference count, which profiling showed to be a quarter to a third of a plan. So the small helpers are
+inlined, rows are read as scalars rather than views, the per-pose disc test takes only the two arrays it reads,
+and the exact footprint test and the wavefront's growth are called only when they are needed.
 """
 
 from __future__ import annotations
