@@ -434,18 +434,23 @@ planner_server:
 
 
 def test_the_heuristic_skips_the_curve_solve_only_where_it_cannot_change_the_value():
+    from drlplan.geometry.curve_path import to_local_nb
+    from drlplan.geometry.reeds_shepp import rs_length_upper_nb
     from drlplan.planning.search import _at_least_curve, curve_length
 
     rng = np.random.default_rng(3)
-    skipped = 0
+    skipped = kept = 0
     for _ in range(5000):
         a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
         d = rng.uniform(0.0, 40.0)
         for reverse in (True, False):
             curve = curve_length(*a, *b, 0.8, reverse)
             assert _at_least_curve(d, *a, *b, 0.8, reverse) == max(d, curve)
-        skipped += d > curve
-    assert skipped > 1000  # the cases the shortcut serves were exercised
+        x, y, phi = to_local_nb(*a, *b, 0.8)
+        shortcut = d > 0.8 * math.hypot(x, y) and 0.8 * rs_length_upper_nb(x, y, phi) < d * (1 - 1e-12)
+        skipped += shortcut
+        kept += not shortcut and curve_length(*a, *b, 0.8, True) > d
+    assert skipped > 1000 and kept > 500  # both branches, skip and full solve, were exercised
 
 
 def test_dubins_search_never_reverses():
