@@ -81,27 +81,21 @@ def test_sensor_offset_moves_the_origin_along_the_heading():
     assert np.array_equal(cast_rays(grid, pose, 16, 5.0, offset=0.3), cast_rays(grid, shifted, 16, 5.0))
 
 
-def test_jump_bound_never_exceeds_the_true_clearance():
+def test_free_rings_are_the_largest_free_boxes():
     grid = random_grid(5, density=0.02)
     field = ray_field(grid)
-    assert field.shape == (grid.height + 2, grid.width + 2) and field.dtype == np.float32
+    assert field.shape == (grid.height + 2, grid.width + 2) and field.dtype == np.int8
     assert (field[0] == -1).all() and (field[:, -1] == -1).all()
     assert (field[1:-1, 1:-1][grid.obstacles] == -1).all()
+    blocked = np.pad(grid.obstacles, 1, constant_values=True)
     rng = np.random.default_rng(0)
-    rows, cols = np.nonzero(grid.obstacles)
-    res = grid.resolution
-    x0, x1, y0, y1 = grid.extent
-    for _ in range(300):
-        x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
-        col, row = grid.world_to_cell(x, y)
-        bound = float(field[row + 1, col + 1]) * res
-        if bound < 0:
+    for row, col in zip(rng.integers(1, grid.height + 1, 400), rng.integers(1, grid.width + 1, 400)):
+        k = int(field[row, col])
+        if k < 0:
             continue
-        # Distance from the point to every obstacle square and to the border.
-        dx = np.maximum(np.abs(x - (x0 + (cols + 0.5) * res)) - res / 2, 0)
-        dy = np.maximum(np.abs(y - (y0 + (rows + 0.5) * res)) - res / 2, 0)
-        true = min(np.hypot(dx, dy).min(), x - x0, x1 - x, y - y0, y1 - y)
-        assert bound <= true
+        box = blocked[max(row - k, 0):row + k + 1, max(col - k, 0):col + k + 1]
+        wider = blocked[max(row - k - 1, 0):row + k + 2, max(col - k - 1, 0):col + k + 2]
+        assert not box.any() and wider.any()  # the box is free, and one more ring is not
 
 
 def test_beam_layout():

@@ -1,10 +1,12 @@
 """A 360-degree 2D lidar by exact ray casting on an occupancy grid.
 
 A beam's range is the distance from the sensor to the first point of an obstacle cell (a closed square) or of
-the map's border along the beam, capped at the maximum range. :func:`scan_nb` walks the cells each ray
-crosses exactly (Amanatides-Woo DDA) and, where the distance field shows free space around the current
-point, jumps ahead by a lower bound of the clearance (the jump cannot pass an obstacle, so the result is still
-exact). Beam ``k`` of ``B`` points ``2 pi k / B`` counter-clockwise from the heading.
+the map's border along the beam, capped at the maximum range. :func:`scan_nb` walks each ray through boxes of
+free cells: every free cell stores how many rings of free cells surround it (its chessboard distance to the
+nearest blocked cell, less one), so the ray may leave the whole square of ``2k + 1`` cells around its current
+cell in one step and lands exactly on the box face it crosses. Next to obstacles the boxes shrink to single
+cells and the walk becomes the Amanatides-Woo cell traversal; the result is exact either way. Beam ``k`` of
+``B`` points ``2 pi k / B`` counter-clockwise from the heading.
 
 :func:`reference_ranges` is the slow brute-force check: every ray against every obstacle square (slab test)
 and the border, in plain numpy.
@@ -16,13 +18,12 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from scipy import ndimage
 
 from drlplan.world.grid import OccupancyGrid
 
-#: Jump along the ray only when the clearance bound exceeds this many cells (smaller jumps cost more than DDA).
-_MIN_JUMP = 1.0
-#: Cells taken off the clearance bound so that its float32 rounding can never make a jump too long.
-_ROUNDING_SLACK = 1e-3
+#: Free rings stored at most (int8); a smaller box is still free, so capping only costs steps in huge spaces.
+_MAX_RINGS = 127
 
 
 def beam_angles(beams: int) -> np.ndarray:
@@ -31,55 +32,65 @@ def beam_angles(beams: int) -> np.ndarray:
 
 
 def ray_field(grid: OccupancyGrid) -> np.ndarray:
-    """The one array the ray caster reads: ``(height + 2, width + 2)`` float32, padded by a ring of cells.
+    """The one array the ray caster reads: ``(height + 2, width + 2)`` int8, padded by a ring of cells.
 
-    Obstacle cells and the ring (the map's border) hold -1; a free cell holds a lower bound, in cells, on
-    the distance from any of its points to the nearest obstacle square or the border (the distance field
-    less a cell diagonal), so a ray may jump that far without missing anything.
+    Obstacle cells and the ring (the map's border) hold -1; a free cell holds ``k >= 0`` such that every
+    cell within ``k`` rows and ``k`` columns of it is free (the chessboard distance to the nearest blocked
+    cell, less one, capped at 127).
     """
-    field = grid.distance_field
-    clear = np.maximum(field.distance / grid.resolution - math.sqrt(2.0) - _ROUNDING_SLACK, 0.0)
-    clear[grid.obstacles] = -1.0
-    return np.pad(clear, 1, constant_values=-1.0).astype(np.float32)
+    free = np.pad(~grid.obstacles, 1, constant_values=False)
+    rings = ndimage.distance_transform_cdt(free, metric="chessboard") - 1
+    return np.minimum(rings, _MAX_RINGS).astype(np.int8)
 
 
 # A ray's state while it is cast, in cells of the padded ray field (cell (r, c) spans [c, c + 1) x [r, r + 1)):
-# (t along the ray, column, row, t of the next vertical boundary, t of the next horizontal boundary, whether
-# those two must be recomputed, finished). When finished, t is the range in cells.
-_DONE = 6
+# (t along the ray, column, row, finished); when finished, t is the range in cells. Its constants:
+# (column step, row step, 1 / dx, 1 / dy, offset of the x face it leaves by, of the y face), see _ray_start.
+_DONE = 3
 
 
 @njit(cache=True, inline="always")
-def _ray_start(gx, gy, dx, dy, t):
-    return (t, int(gx + t * dx), int(gy + t * dy), np.inf, np.inf, True, False)  # coordinates > 0: int is floor
+def _ray_start(gx, gy, dx, dy):
+    """State and constants of the ray from ``(gx, gy)`` (coordinates > 0) along the unit vector ``(dx, dy)``.
+
+    A zero component counts as positive: its face parameter is then ``+inf`` (never crossed).
+    """
+    step_x = 1 if dx >= 0.0 else -1
+    step_y = 1 if dy >= 0.0 else -1
+    inv_x = 1.0 / dx if dx != 0.0 else np.inf
+    inv_y = 1.0 / dy if dy != 0.0 else np.inf
+    face_x = (1.0 if dx >= 0.0 else 0.0) - gx  # the face left by a box around column c is c + step_x k + face_x
+    face_y = (1.0 if dy >= 0.0 else 0.0) - gy
+    return (0.0, int(gx), int(gy), False), (step_x, step_y, inv_x, inv_y, face_x, face_y)
 
 
 @njit(cache=True, inline="always")
-def _ray_step(state, field, base, width, gx, gy, dx, dy, inv_x, inv_y, reach):
-    """One jump or one DDA cell step of the ray from ``(gx, gy)`` along the unit vector ``(dx, dy)``, whose
-    range is capped at ``reach`` cells; ``field`` holds the ray field row-major from index ``base``."""
-    t, c, r, next_x, next_y, restart, done = state
+def _ray_step(state, ray, field, base, width, gx, gy, dx, dy, reach):
+    """Leave the free box around the ray's current cell through the face the ray crosses first, or finish
+    (an obstacle cell entered, or the range ``reach`` in cells passed); ``field`` holds the ray field row-major
+    from index ``base``."""
+    t, c, r, done = state
     if done:
         return state
-    clear = field[base + r * width + c]
-    if clear < 0.0:
-        return (min(t, reach), c, r, next_x, next_y, restart, True)
+    rings = field[base + r * width + c]
+    if rings < 0:
+        return (min(t, reach), c, r, True)
     if t >= reach:
-        return (reach, c, r, next_x, next_y, restart, True)
-    if clear > _MIN_JUMP:
-        t += clear
-        return (t, int(gx + t * dx), int(gy + t * dy), next_x, next_y, True, False)
-    if restart:  # ray parameters of the next vertical and horizontal cell boundaries
-        next_x = ((c + (dx > 0)) - gx) * inv_x if dx != 0.0 else np.inf
-        next_y = ((r + (dy > 0)) - gy) * inv_y if dy != 0.0 else np.inf
-    if next_x < next_y:
-        return (next_x, c + (1 if dx > 0 else -1), r, next_x + abs(inv_x), next_y, False, False)
-    return (next_y, c, r + (1 if dy > 0 else -1), next_x, next_y + abs(inv_y), False, False)
+        return (reach, c, r, True)
+    step_x, step_y, inv_x, inv_y, face_x, face_y = ray
+    t_x = (c + step_x * rings + face_x) * inv_x
+    t_y = (r + step_y * rings + face_y) * inv_y
+    # The crossing point lies on the box's boundary; clamping keeps rounding from leaving the box sideways.
+    if t_x < t_y:
+        row = min(max(int(gy + t_x * dy), r - rings), r + rings)
+        return (t_x, c + step_x * (rings + 1), row, False)
+    col = min(max(int(gx + t_y * dx), c - rings), c + rings)
+    return (t_y, col, r + step_y * (rings + 1), False)
 
 
-@njit(cache=True)
-def _inverse(d):
-    return 1.0 / d if d != 0.0 else np.inf
+@njit(cache=True, inline="always")
+def _direction(c, s, beam_cos, beam_sin, k):
+    return c * beam_cos[k] - s * beam_sin[k], s * beam_cos[k] + c * beam_sin[k]
 
 
 @njit(cache=True)
@@ -87,35 +98,34 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, theta, offset, beam_c
     """Fill ``out`` with the ranges (m) of all beams of a lidar ``offset`` ahead of a rear-axle pose (numba).
 
     The map (resolution ``res``, origin ``(ox, oy)``) is given by its :func:`ray_field` of ``height x width``
-    cells stored flat in ``field`` from index ``base``. A sensor outside the map reads 0. ``beam_cos`` and
-    ``beam_sin`` are the cosines and sines of :func:`beam_angles`, rotated here by ``theta``.
+    cells stored flat in ``field`` from index ``base``. A sensor outside the map or in an obstacle reads 0.
+    ``beam_cos`` and ``beam_sin`` are the cosines and sines of :func:`beam_angles`, rotated here by ``theta``.
     """
     c, s = math.cos(theta), math.sin(theta)
     gx = (x + offset * c - ox) / res + 1.0
     gy = (y + offset * s - oy) / res + 1.0
-    if not (1.0 <= gx < width - 1 and 1.0 <= gy < height - 1):
+    if not (1.0 <= gx < width - 1 and 1.0 <= gy < height - 1) or field[base + int(gy) * width + int(gx)] < 0:
         out[:] = 0.0
         return
     reach = max_range / res
-    first = field[base + int(gy) * width + int(gx)]  # every beam starts with the same jump
-    if first < 0.0:
-        out[:] = 0.0
-        return
-    first = first if first > _MIN_JUMP else 0.0
     beams = beam_cos.shape[0]
-    # Two beams at a time: their independent steps overlap in the CPU (each step waits for a memory load).
-    for k in range(0, beams, 2):
-        j = min(k + 1, beams - 1)
-        dxa, dya = c * beam_cos[k] - s * beam_sin[k], s * beam_cos[k] + c * beam_sin[k]
-        dxb, dyb = c * beam_cos[j] - s * beam_sin[j], s * beam_cos[j] + c * beam_sin[j]
-        ixa, iya, ixb, iyb = _inverse(dxa), _inverse(dya), _inverse(dxb), _inverse(dyb)
-        a = _ray_start(gx, gy, dxa, dya, first)
-        b = _ray_start(gx, gy, dxb, dyb, first)
-        while not (a[_DONE] and b[_DONE]):
-            a = _ray_step(a, field, base, width, gx, gy, dxa, dya, ixa, iya, reach)
-            b = _ray_step(b, field, base, width, gx, gy, dxb, dyb, ixb, iyb, reach)
-        out[k] = a[0] * res
-        out[j] = b[0] * res
+    # Four beams at a time: their independent steps overlap in the CPU (each step waits for a memory load).
+    for k in range(0, beams, 4):
+        k1, k2, k3 = min(k + 1, beams - 1), min(k + 2, beams - 1), min(k + 3, beams - 1)
+        dxa, dya = _direction(c, s, beam_cos, beam_sin, k)
+        dxb, dyb = _direction(c, s, beam_cos, beam_sin, k1)
+        dxc, dyc = _direction(c, s, beam_cos, beam_sin, k2)
+        dxd, dyd = _direction(c, s, beam_cos, beam_sin, k3)
+        a, ray_a = _ray_start(gx, gy, dxa, dya)
+        b, ray_b = _ray_start(gx, gy, dxb, dyb)
+        e, ray_c = _ray_start(gx, gy, dxc, dyc)
+        f, ray_d = _ray_start(gx, gy, dxd, dyd)
+        while not (a[_DONE] and b[_DONE] and e[_DONE] and f[_DONE]):
+            a = _ray_step(a, ray_a, field, base, width, gx, gy, dxa, dya, reach)
+            b = _ray_step(b, ray_b, field, base, width, gx, gy, dxb, dyb, reach)
+            e = _ray_step(e, ray_c, field, base, width, gx, gy, dxc, dyc, reach)
+            f = _ray_step(f, ray_d, field, base, width, gx, gy, dxd, dyd, reach)
+        out[k], out[k1], out[k2], out[k3] = a[0] * res, b[0] * res, e[0] * res, f[0] * res
 
 
 @njit(cache=True, parallel=True)

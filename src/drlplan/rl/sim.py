@@ -84,12 +84,15 @@ STEP, NEW_TASK, PLACED_TASK = 0, 1, 2
 
 
 @njit(cache=True)
-def _update_one(i, modes, actions, state, maps, car, sensor, tasks, rules, out):
-    """Robot ``i``: apply its action for one step (eq. 2), or start a new episode (on a task drawn now, or one
-    already placed); then test collision, measure the goal, scan, observe and, after a step, score eq. (4).
+def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks, rules, out):
+    """Robots ``idx[lo:hi]``: apply each one's action for one step (eq. 2), or start a new episode (on a task
+    drawn now, or one already placed); then test collision, measure the goal, scan, observe and, after a step,
+    score eq. (4).
 
     The tuples are built by :class:`NavSim` and :func:`~drlplan.rl.tasks.task_args` (``tasks``),
-    :meth:`~drlplan.rl.tasks.MapStack.kernel_args` (``maps``); their order is the unpacking below.
+    :meth:`~drlplan.rl.tasks.MapStack.kernel_args` (``maps``); their order is the unpacking below. They are
+    unpacked once per call, not per robot: in compiled code every array taken out of a tuple costs an atomic
+    reference count, and per robot that cost more than the robot's physics.
     """
     pose, start, goal, speed, steer, map_index, keys, episodes, steps, distance = state
     params, geom, discs, verts, offsets, bounds = car
@@ -99,79 +102,111 @@ def _update_one(i, modes, actions, state, maps, car, sensor, tasks, rules, out):
     dt, wheelbase, max_speed, max_reverse, max_steer = params[0], params[1], params[2], params[3], params[4]
     reverse, disc_radius, min_speed = params[5] > 0.0, params[6], params[7]
     lidar_range, offset, noise_std, dropout, goal_scale = lid[0], lid[1], lid[2], lid[3], lid[4]
-    mode = modes[i]
-    d_prev = distance[i]
-    if mode == STEP:
-        throttle = min(max(actions[i, 0], -1.0), 1.0)
-        if not reverse:
-            speed[i] = min_speed + (throttle + 1.0) / 2.0 * (max_speed - min_speed)
-        elif throttle >= 0.0:
-            speed[i] = min_speed + throttle * (max_speed - min_speed)
-        else:
-            speed[i] = -min_speed + throttle * (max_reverse - min_speed)
-        steer[i] = min(max(actions[i, 1], -1.0), 1.0) * max_steer
-        steps[i] += 1
-        x, y, th = bicycle_arc_nb(pose[i, 0], pose[i, 1], pose[i, 2], speed[i], steer[i], dt, wheelbase)
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, wrap_angle_nb(th)
-    else:
-        episodes[i] += 1
-        if mode == NEW_TASK:
-            draw_task_nb(i, keys, episodes, tasks, maps, map_index, start, goal, corners[i])
-        pose[i, :] = start[i, :]
-        speed[i] = 0.0
-        steer[i] = 0.0
-        steps[i] = 0
-    x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-    obst, dist, res, ox, oy, margin, extent = map_grid_nb(maps, map_index[i])
-    collided[i] = pose_collides_nb(x, y, th, (dist, obst, discs, geom, verts, offsets, bounds, extent),
-                                   (res, ox, oy, margin, disc_radius, False), True, corners[i])
-    gx, gy = goal[i, 0] - x, goal[i, 1] - y
-    d = math.hypot(gx, gy)
-    distance[i] = d
     beams = beam_cos.shape[0]
-    field, base, height, width = map_field_nb(maps, map_index[i])
-    scan_nb(field, base, height, width, res, ox, oy, x, y, th, offset, beam_cos, beam_sin, lidar_range, ranges[i])
-    key, ep = keys[i], episodes[i]
-    for k in range(beams):
-        r = ranges[i, k]
-        draw = steps[i] * beams + k
-        if dropout > 0.0 and counter_uniform(key, STREAM_DROPOUT, ep, draw) < dropout:
-            r = lidar_range
-        elif noise_std > 0.0:
-            u1 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw)
-            u2 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw + 1)
-            r += noise_std * math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
-            r = min(max(r, 0.0), lidar_range)
-        ranges[i, k] = r
-        obs[i, k] = r / lidar_range
-    c, s = math.cos(th), math.sin(th)
-    obs[i, beams] = min(d / goal_scale, 1.0)
-    obs[i, beams + 1] = (-s * gx + c * gy) / d if d > 0.0 else 0.0
-    obs[i, beams + 2] = (c * gx + s * gy) / d if d > 0.0 else 1.0
-    obs[i, beams + 3] = min(max(speed[i] / max_speed, -1.0), 1.0)
-    obs[i, beams + 4] = steer[i] / max_steer
-    if mode == STEP:
-        reached[i] = d <= limits[0] and not collided[i]
-        terminated[i] = collided[i] or reached[i]
-        truncated[i] = steps[i] >= limits[1] and not terminated[i]
-        reward[i] = step_reward(d_prev, d, collided[i], reached[i], truncated[i], weights)
-    else:
-        reached[i] = False
-        terminated[i] = False
-        truncated[i] = False
-        reward[i] = 0.0
+    # Robots come sorted by map, so the map's views are made again only where the map changes.
+    current = map_index[idx[lo]] if hi > lo else 0
+    obst, dist, res, ox, oy, margin, extent = map_grid_nb(maps, current)
+    field, base, height, width = map_field_nb(maps, current)
+    grid = (dist, obst, discs, geom, verts, offsets, bounds, extent)
+    for j in range(lo, hi):
+        i = idx[j]
+        mode = modes[i]
+        d_prev = distance[i]
+        if mode == STEP:
+            throttle = min(max(actions[i, 0], -1.0), 1.0)
+            if not reverse:
+                speed[i] = min_speed + (throttle + 1.0) / 2.0 * (max_speed - min_speed)
+            elif throttle >= 0.0:
+                speed[i] = min_speed + throttle * (max_speed - min_speed)
+            else:
+                speed[i] = -min_speed + throttle * (max_reverse - min_speed)
+            steer[i] = min(max(actions[i, 1], -1.0), 1.0) * max_steer
+            steps[i] += 1
+            x, y, th = bicycle_arc_nb(pose[i, 0], pose[i, 1], pose[i, 2], speed[i], steer[i], dt, wheelbase)
+            pose[i, 0], pose[i, 1], pose[i, 2] = x, y, wrap_angle_nb(th)
+        else:
+            episodes[i] += 1
+            if mode == NEW_TASK:
+                draw_task_nb(i, keys, episodes, tasks, maps, map_index, start, goal, corners[i])
+            pose[i, :] = start[i, :]
+            speed[i] = 0.0
+            steer[i] = 0.0
+            steps[i] = 0
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        if map_index[i] != current:
+            current = map_index[i]
+            obst, dist, res, ox, oy, margin, extent = map_grid_nb(maps, current)
+            field, base, height, width = map_field_nb(maps, current)
+            grid = (dist, obst, discs, geom, verts, offsets, bounds, extent)
+        collided[i] = pose_collides_nb(x, y, th, grid, (res, ox, oy, margin, disc_radius, False), True, corners[i])
+        gx, gy = goal[i, 0] - x, goal[i, 1] - y
+        d = math.hypot(gx, gy)
+        distance[i] = d
+        scan_nb(field, base, height, width, res, ox, oy, x, y, th, offset, beam_cos, beam_sin, lidar_range, ranges[i])
+        key, ep = keys[i], episodes[i]
+        for k in range(beams):
+            r = ranges[i, k]
+            draw = steps[i] * beams + k
+            if dropout > 0.0 and counter_uniform(key, STREAM_DROPOUT, ep, draw) < dropout:
+                r = lidar_range
+            elif noise_std > 0.0:
+                u1 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw)
+                u2 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw + 1)
+                r += noise_std * math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+                r = min(max(r, 0.0), lidar_range)
+            ranges[i, k] = r
+            obs[i, k] = r / lidar_range
+        c, s = math.cos(th), math.sin(th)
+        obs[i, beams] = min(d / goal_scale, 1.0)
+        obs[i, beams + 1] = (-s * gx + c * gy) / d if d > 0.0 else 0.0
+        obs[i, beams + 2] = (c * gx + s * gy) / d if d > 0.0 else 1.0
+        obs[i, beams + 3] = min(max(speed[i] / max_speed, -1.0), 1.0)
+        obs[i, beams + 4] = steer[i] / max_steer
+        if mode == STEP:
+            reached[i] = d <= limits[0] and not collided[i]
+            terminated[i] = collided[i] or reached[i]
+            truncated[i] = steps[i] >= limits[1] and not terminated[i]
+            reward[i] = step_reward(d_prev, d, collided[i], reached[i], truncated[i], weights)
+        else:
+            reached[i] = False
+            terminated[i] = False
+            truncated[i] = False
+            reward[i] = 0.0
+
+
+#: Robots per block of the parallel kernel: one block unpacks the kernel's arrays once for all its robots.
+BLOCK = 16
+
+
+@njit(cache=True)
+def _by_map(idx, map_index, maps_count):
+    """``idx`` stably sorted by the robots' maps (counting sort): robots on one map then run one after the
+    other, and each thread reads a few maps, which stay in its cache."""
+    count = np.zeros(maps_count + 1, dtype=np.int64)
+    for i in idx:
+        count[map_index[i] + 1] += 1
+    for m in range(maps_count):
+        count[m + 1] += count[m]
+    order = np.empty_like(idx)
+    for i in idx:
+        order[count[map_index[i]]] = i
+        count[map_index[i]] += 1
+    return order
 
 
 @njit(cache=True)
 def _update_serial(idx, modes, actions, state, maps, car, sensor, tasks, rules, out):
-    for j in range(idx.shape[0]):
-        _update_one(idx[j], modes, actions, state, maps, car, sensor, tasks, rules, out)
+    order = _by_map(idx, state[5], maps[6].shape[0])
+    _update_robots(order, 0, order.shape[0], modes, actions, state, maps, car, sensor, tasks, rules, out)
 
 
 @njit(cache=True, parallel=True)
 def _update_parallel(idx, modes, actions, state, maps, car, sensor, tasks, rules, out):
-    for j in prange(idx.shape[0]):
-        _update_one(idx[j], modes, actions, state, maps, car, sensor, tasks, rules, out)
+    order = _by_map(idx, state[5], maps[6].shape[0])
+    n = order.shape[0]
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        _update_robots(order, block * BLOCK, min(n, (block + 1) * BLOCK), modes, actions, state, maps, car, sensor,
+                       tasks, rules, out)
 
 
 class NavSim:

@@ -51,6 +51,8 @@ class NavVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._everywhere = np.ones(self.num_envs, dtype=bool)  # every info key is set for every sub-env
+        self._everywhere.setflags(write=False)
         self._renderers = [EpisodeRenderer(self.sim, i) for i in range(self.num_envs)] if render_mode else []
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -87,8 +89,7 @@ class NavVectorEnv(VectorEnv):
 
     def _infos(self) -> dict[str, np.ndarray]:
         infos = self.sim.infos()
-        everywhere = np.ones(self.num_envs, dtype=bool)
-        return {**infos, **{f"_{key}": everywhere for key in infos}}
+        return {**infos, **{f"_{key}": self._everywhere for key in infos}}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``(H, W, 3)`` uint8 frame per sub-env, or None without ``render_mode``."""
