@@ -46,7 +46,7 @@ from drlplan.rl.reward import step_reward
 from drlplan.rl.tasks import (STREAM_DROPOUT, STREAM_NOISE, SuccessCurriculum, counter_uniform, draw_task_nb,
                               map_field_nb, map_grid_nb, map_stack, scenario_pool, seed_key, task_args)
 from drlplan.vehicle import bicycle_arc_nb
-from drlplan.world.collision import FootprintChecker, pose_collides_nb
+from drlplan.world.collision import FootprintChecker, circle_clear_nb, pose_collides_nb
 from drlplan.world.polygon import pack_polygons
 from drlplan.world.scenarios import Scenario
 
@@ -101,6 +101,7 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
     collided, reached, reward, terminated, truncated, ranges, obs, corners = out
     dt, wheelbase, max_speed, max_reverse, max_steer = params[0], params[1], params[2], params[3], params[4]
     reverse, disc_radius, min_speed = params[5] > 0.0, params[6], params[7]
+    centre, circumradius = params[8], params[9]
     lidar_range, offset, noise_std, dropout, goal_scale = lid[0], lid[1], lid[2], lid[3], lid[4]
     beams = beam_cos.shape[0]
     # Robots come sorted by map, so the map's views are made again only where the map changes.
@@ -138,7 +139,11 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
             obst, dist, res, ox, oy, margin, extent = map_grid_nb(maps, current)
             field, base, height, width = map_field_nb(maps, current)
             grid = (dist, obst, discs, geom, verts, offsets, bounds, extent)
-        collided[i] = pose_collides_nb(x, y, th, grid, (res, ox, oy, margin, disc_radius, False), True, corners[i])
+        c, s = math.cos(th), math.sin(th)
+        scalars = (res, ox, oy, margin, disc_radius, False)
+        # Most poses are far from obstacles: one lookup at the footprint's centre clears them.
+        collided[i] = not circle_clear_nb(x + c * centre, y + s * centre, circumradius, dist, scalars) and \
+            pose_collides_nb(x, y, th, grid, scalars, True, corners[i])
         gx, gy = goal[i, 0] - x, goal[i, 1] - y
         d = math.hypot(gx, gy)
         distance[i] = d
@@ -156,7 +161,6 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
                 r = min(max(r, 0.0), lidar_range)
             ranges[i, k] = r
             obs[i, k] = r / lidar_range
-        c, s = math.cos(th), math.sin(th)
         obs[i, beams] = min(d / goal_scale, 1.0)
         obs[i, beams + 1] = (-s * gx + c * gy) / d if d > 0.0 else 0.0
         obs[i, beams + 2] = (c * gx + s * gy) / d if d > 0.0 else 1.0
@@ -237,7 +241,9 @@ class NavSim:
             self.set_difficulty(curriculum.level if curriculum is not None else self.config.difficulty)
         checker = FootprintChecker(self.maps.grid(0), car)
         self._car = (np.array([self.config.dt, car.wheelbase, car.max_speed, car.max_reverse_speed, car.max_steer,
-                               float(self.config.allow_reverse), checker.disc_radius, self.config.min_speed]),
+                               float(self.config.allow_reverse), checker.disc_radius, self.config.min_speed,
+                               (car.front - car.rear_overhang) / 2,  # the footprint's centre and circumradius
+                               math.hypot((car.front + car.rear_overhang) / 2, car.width / 2)]),
                      np.array([car.front, car.rear_overhang, car.width / 2]), checker.disc_offsets,
                      *pack_polygons([]), np.zeros((0, 4)))  # no obstacle polygons: cells only
         angles = beam_angles(self.config.beams)

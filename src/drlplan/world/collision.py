@@ -220,6 +220,14 @@ def discs_clear_nb(x, y, th, dist, disc_off, scalars) -> bool:
 
 
 @njit(cache=True, inline="always")
+def circle_clear_nb(x, y, radius, dist, scalars) -> bool:
+    """True when the circle of ``radius`` around ``(x, y)`` is clear of obstacles by the distance field: one
+    lookup where the footprint's discs take several (a circle around the whole footprint, say)."""
+    res, ox, oy, margin, _, _ = scalars
+    return _lookup_one(dist, res, ox, oy, x, y) - margin > radius
+
+
+@njit(cache=True, inline="always")
 def pose_collides_nb(x, y, th, arrays, scalars, exact_fallback, corners):
     """Disc test of one pose against the distance field, with the exact test when the discs cannot decide."""
     if discs_clear_nb(x, y, th, arrays[0], arrays[2], scalars):
