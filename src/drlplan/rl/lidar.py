@@ -44,24 +44,22 @@ def ray_field(grid: OccupancyGrid) -> np.ndarray:
 
 
 # A ray's state while it is cast, in cells of the padded ray field (cell (r, c) spans [c, c + 1) x [r, r + 1)):
-# (t along the ray, column, row, finished); when finished, t is the range in cells. Its constants:
-# (column step, row step, 1 / dx, 1 / dy, offset of the x face it leaves by, of the y face), see _ray_start.
-_DONE = 3
+# (t along the ray, column, row), the column set to -1 once the ray has finished, t then being the range in
+# cells. Its constants: (offset of the x face it leaves by, of the y face, 1 / dx, 1 / dy); see _ray_start.
 
 
 @njit(cache=True, inline="always")
 def _ray_start(gx, gy, dx, dy):
     """State and constants of the ray from ``(gx, gy)`` (coordinates > 0) along the unit vector ``(dx, dy)``.
 
-    A zero component counts as positive: its face parameter is then ``+inf`` (never crossed).
+    A zero component counts as positive: ``1 / 0`` is stored as ``+inf``, so that face is never crossed.
     """
-    step_x = 1 if dx >= 0.0 else -1
-    step_y = 1 if dy >= 0.0 else -1
     inv_x = 1.0 / dx if dx != 0.0 else np.inf
     inv_y = 1.0 / dy if dy != 0.0 else np.inf
-    face_x = (1.0 if dx >= 0.0 else 0.0) - gx  # the face left by a box around column c is c + step_x k + face_x
+    # A box of k rings around column c is left through x = c + k + 1 going right, x = c - k going left.
+    face_x = (1.0 if dx >= 0.0 else 0.0) - gx
     face_y = (1.0 if dy >= 0.0 else 0.0) - gy
-    return (0.0, int(gx), int(gy), False), (step_x, step_y, inv_x, inv_y, face_x, face_y)
+    return (0.0, int(gx), int(gy)), (face_x, face_y, inv_x, inv_y)
 
 
 @njit(cache=True, inline="always")
@@ -69,23 +67,23 @@ def _ray_step(state, ray, field, base, width, gx, gy, dx, dy, reach):
     """Leave the free box around the ray's current cell through the face the ray crosses first, or finish
     (an obstacle cell entered, or the range ``reach`` in cells passed); ``field`` holds the ray field row-major
     from index ``base``."""
-    t, c, r, done = state
-    if done:
+    t, c, r = state
+    if c < 0:
         return state
     rings = field[base + r * width + c]
     if rings < 0:
-        return (min(t, reach), c, r, True)
+        return (min(t, reach), -1, r)
     if t >= reach:
-        return (reach, c, r, True)
-    step_x, step_y, inv_x, inv_y, face_x, face_y = ray
-    t_x = (c + step_x * rings + face_x) * inv_x
-    t_y = (r + step_y * rings + face_y) * inv_y
+        return (reach, -1, r)
+    face_x, face_y, inv_x, inv_y = ray
+    t_x = ((c + rings if inv_x > 0.0 else c - rings) + face_x) * inv_x
+    t_y = ((r + rings if inv_y > 0.0 else r - rings) + face_y) * inv_y
     # The crossing point lies on the box's boundary; clamping keeps rounding from leaving the box sideways.
     if t_x < t_y:
         row = min(max(int(gy + t_x * dy), r - rings), r + rings)
-        return (t_x, c + step_x * (rings + 1), row, False)
+        return (t_x, c + rings + 1 if inv_x > 0.0 else c - rings - 1, row)
     col = min(max(int(gx + t_y * dx), c - rings), c + rings)
-    return (t_y, col, r + step_y * (rings + 1), False)
+    return (t_y, col, r + rings + 1 if inv_y > 0.0 else r - rings - 1)
 
 
 @njit(cache=True, inline="always")
@@ -120,7 +118,7 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, theta, offset, beam_c
         b, ray_b = _ray_start(gx, gy, dxb, dyb)
         e, ray_c = _ray_start(gx, gy, dxc, dyc)
         f, ray_d = _ray_start(gx, gy, dxd, dyd)
-        while not (a[_DONE] and b[_DONE] and e[_DONE] and f[_DONE]):
+        while a[1] >= 0 or b[1] >= 0 or e[1] >= 0 or f[1] >= 0:  # until all four have finished
             a = _ray_step(a, ray_a, field, base, width, gx, gy, dxa, dya, reach)
             b = _ray_step(b, ray_b, field, base, width, gx, gy, dxb, dyb, reach)
             e = _ray_step(e, ray_c, field, base, width, gx, gy, dxc, dyc, reach)
