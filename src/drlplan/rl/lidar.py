@@ -92,14 +92,14 @@ def _direction(c, s, beam_cos, beam_sin, k):
 
 
 @njit(cache=True)
-def scan_nb(field, base, height, width, res, ox, oy, x, y, theta, offset, beam_cos, beam_sin, max_range, out):
+def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_cos, beam_sin, max_range, out):
     """Fill ``out`` with the ranges (m) of all beams of a lidar ``offset`` ahead of a rear-axle pose (numba).
 
     The map (resolution ``res``, origin ``(ox, oy)``) is given by its :func:`ray_field` of ``height x width``
     cells stored flat in ``field`` from index ``base``. A sensor outside the map or in an obstacle reads 0.
-    ``beam_cos`` and ``beam_sin`` are the cosines and sines of :func:`beam_angles`, rotated here by ``theta``.
+    ``(c, s)`` are the cosine and sine of the heading; ``beam_cos`` and ``beam_sin`` those of
+    :func:`beam_angles`, rotated here by the heading.
     """
-    c, s = math.cos(theta), math.sin(theta)
     gx = (x + offset * c - ox) / res + 1.0
     gy = (y + offset * s - oy) / res + 1.0
     if not (1.0 <= gx < width - 1 and 1.0 <= gy < height - 1) or field[base + int(gy) * width + int(gx)] < 0:
@@ -129,8 +129,8 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, theta, offset, beam_c
 @njit(cache=True, parallel=True)
 def _cast_many(poses, beam_cos, beam_sin, field, height, width, res, ox, oy, max_range, offset, out):
     for i in prange(poses.shape[0]):
-        scan_nb(field, 0, height, width, res, ox, oy, poses[i, 0], poses[i, 1], poses[i, 2], offset, beam_cos,
-                beam_sin, max_range, out[i])
+        scan_nb(field, 0, height, width, res, ox, oy, poses[i, 0], poses[i, 1], math.cos(poses[i, 2]),
+                math.sin(poses[i, 2]), offset, beam_cos, beam_sin, max_range, out[i])
 
 
 def cast_rays(grid: OccupancyGrid, poses, beams: int, max_range: float, offset: float = 0.0) -> np.ndarray:

@@ -147,7 +147,7 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
         gx, gy = goal[i, 0] - x, goal[i, 1] - y
         d = math.hypot(gx, gy)
         distance[i] = d
-        scan_nb(field, base, height, width, res, ox, oy, x, y, th, offset, beam_cos, beam_sin, lidar_range, ranges[i])
+        scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_cos, beam_sin, lidar_range, ranges[i])
         key, ep = keys[i], episodes[i]
         for k in range(beams):
             r = ranges[i, k]
