@@ -148,19 +148,21 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
         d = math.hypot(gx, gy)
         distance[i] = d
         scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_cos, beam_sin, lidar_range, ranges[i])
-        key, ep = keys[i], episodes[i]
+        if dropout > 0.0 or noise_std > 0.0:
+            key, ep = keys[i], episodes[i]
+            for k in range(beams):
+                r = ranges[i, k]
+                draw = steps[i] * beams + k
+                if dropout > 0.0 and counter_uniform(key, STREAM_DROPOUT, ep, draw) < dropout:
+                    r = lidar_range
+                elif noise_std > 0.0:
+                    u1 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw)
+                    u2 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw + 1)
+                    r += noise_std * math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+                    r = min(max(r, 0.0), lidar_range)
+                ranges[i, k] = r
         for k in range(beams):
-            r = ranges[i, k]
-            draw = steps[i] * beams + k
-            if dropout > 0.0 and counter_uniform(key, STREAM_DROPOUT, ep, draw) < dropout:
-                r = lidar_range
-            elif noise_std > 0.0:
-                u1 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw)
-                u2 = counter_uniform(key, STREAM_NOISE, ep, 2 * draw + 1)
-                r += noise_std * math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
-                r = min(max(r, 0.0), lidar_range)
-            ranges[i, k] = r
-            obs[i, k] = r / lidar_range
+            obs[i, k] = ranges[i, k] / lidar_range
         obs[i, beams] = min(d / goal_scale, 1.0)
         obs[i, beams + 1] = (-s * gx + c * gy) / d if d > 0.0 else 0.0
         obs[i, beams + 2] = (c * gx + s * gy) / d if d > 0.0 else 1.0
