@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 TORCH := torch==2.13.0
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,5 +34,10 @@ bench: $(STAMP)
 	$(VENV)/bin/drlplan bench route --out benchmarks/results
 	$(PY) benchmarks/readme_tables.py
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) out .pytest_cache
+
+# numba's on-disk cache is checked against each function's own file only: after editing a compiled helper,
+# the cached kernels of other modules that inlined it keep the old code until this runs.
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -1,8 +1,8 @@
 """The array simulator: N car-like robots with 2D lidars, stepped at once.
 
-All robots live in arrays; one compiled kernel (parallel over robots) moves each robot by the bicycle model,
-tests its footprint for collision, measures the distance and bearing to its goal and casts its lidar. There is
-no Python loop over robots or beams. Each robot drives on a map of the pool (:mod:`drlplan.rl.tasks`), draws
+All robots live in arrays; one compiled kernel (parallel over blocks of robots, taken in map order) moves
+each robot by the bicycle model, tests its footprint for collision, measures the distance and bearing to its
+goal and casts its lidar. There is no Python loop over robots or beams. Each robot drives on a map of the pool (:mod:`drlplan.rl.tasks`), draws
 its tasks and its lidar noise from its own counter-based random stream, and therefore follows exactly the same
 trajectory whether it is simulated alone or among thousands.
 
