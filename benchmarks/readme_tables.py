@@ -29,9 +29,14 @@ SECTIONS = [
                          "downsampled to 0.1 m (conservatively), 5 s limit, one run each."),
     ("sac_pendulum.md", "**SAC on Pendulum-v1** — `drlplan bench sac-pendulum --threads 2`: RL-Zoo settings, 20k "
                         "steps, 3 seeds, SB3's SAC in the same run, torch on both cores (the machine otherwise idle)."),
-    ("train.md", "**Training ablation** — `drlplan bench train --minutes 10 --eval-minutes 0.5`: wall-clock to 90 % "
-                 "success on the default task (each arm capped at 10 minutes, evaluated every half minute of "
-                 "training)."),
+    ("train.md", "**Training ablation** — `drlplan bench train --minutes 8 --eval-minutes 0.5 --set "
+                 "replay_ratio=0.1`: wall-clock to 90 % success on the default task (each arm capped at 8 "
+                 "minutes, evaluated every half minute of training; seed 0). The replay ratio of 0.1 was picked "
+                 "from two PSAC-only trial runs (0.1: 2.0 min, 0.05: 2.5 min; 0.25, the default task's value, "
+                 "took 3.0 min in the previous ablation) and is used by every arm."),
+    ("train_seed1.md", "The same for SB3 and PSAC with seed 1 — `drlplan bench train --arms sb3 psac --minutes 7 "
+                       "--eval-minutes 0.5 --set replay_ratio=0.1 --set seed=1`:"),
+    ("train_seed2.md", "And with seed 2 (`--set seed=2`):"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
