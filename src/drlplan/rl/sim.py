@@ -2,9 +2,9 @@
 
 All robots live in arrays; one compiled kernel (parallel over blocks of robots, taken in map order) moves
 each robot by the bicycle model, tests its footprint for collision, measures the distance and bearing to its
-goal and casts its lidar. There is no Python loop over robots or beams. Each robot drives on a map of the pool (:mod:`drlplan.rl.tasks`), draws
-its tasks and its lidar noise from its own counter-based random stream, and therefore follows exactly the same
-trajectory whether it is simulated alone or among thousands.
+goal and casts its lidar. There is no Python loop over robots or beams. Each robot drives on a map of the
+pool (:mod:`drlplan.rl.tasks`), draws its tasks and its lidar noise from its own counter-based random
+stream, and therefore follows exactly the same trajectory whether it is simulated alone or among thousands.
 
 **Actions** ``(N, 2)`` in ``[-1, 1]`` (clipped; NaN or inf raise ``ValueError``), held for one step ``dt``:
 ``a[0]`` is the speed, ``min_speed + a[0] * (max_speed - min_speed)`` forward for ``a[0] >= 0`` and
