@@ -166,7 +166,7 @@ def map_stack(scenarios: tuple[Scenario, ...], vehicle: Vehicle) -> MapStack:
     return MapStack(scenarios, vehicle)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def map_grid_nb(maps, m):
     """Map ``m`` of a :meth:`MapStack.kernel_args` tuple: ``(obstacles, distance, res, ox, oy, margin,
     extent)`` with 2D views of the flat arrays (numba)."""
@@ -184,7 +184,7 @@ def map_labels_nb(maps, m):
     return labels[offsets[m]:offsets[m + 1]].reshape((shapes[m, 0], shapes[m, 1]))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def map_field_nb(maps, m):
     """The lidar field of map ``m``: ``(flat array, first index, height, width)`` of the padded block (numba)."""
     _, _, _, field, _, field_offsets, shapes, _, _, _ = maps
