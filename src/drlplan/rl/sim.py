@@ -358,9 +358,9 @@ class NavSim:
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
             raise ValueError(f"actions must be finite: NaN or inf for robot(s) {bad[:10].tolist()}")
-        self._modes[:] = STEP
+        self._modes.fill(STEP)
         if restart is not None:
-            self._modes[restart] = NEW_TASK
+            np.copyto(self._modes, NEW_TASK, where=restart)
         self._update(self._all, a)
         if self.curriculum is not None:
             done = self._terminated | self._truncated

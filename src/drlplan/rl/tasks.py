@@ -34,7 +34,7 @@ from numba import njit
 from drlplan.errors import InputError
 from drlplan.rl.lidar import ray_field
 from drlplan.vehicle import Vehicle, bicycle_arc_nb
-from drlplan.world.collision import _rect_hits_cells
+from drlplan.world.collision import _rect_hits_cells, circle_clear_nb
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import DIFFICULTIES, SAFETY_FRACTION, Scenario, free_regions, make_scenario
 
@@ -101,9 +101,11 @@ def start_has_room(scenario: Scenario, allow_reverse: bool) -> bool:
     """Whether the car can drive away from the scenario's start (the rule random starts follow, see the
     module docstring)."""
     car, grid = scenario.vehicle, scenario.grid
-    return bool(_has_room(np.asarray(scenario.start, dtype=np.float64), grid.obstacles, grid.resolution,
-                          grid.origin[0], grid.origin[1], spawn_geometry(car), np.empty((4, 2)), car.wheelbase,
-                          car.max_steer, allow_reverse, drive_away_length(car)))
+    geom = spawn_geometry(car)
+    field = grid.distance_field
+    return bool(_has_room(np.asarray(scenario.start, dtype=np.float64), grid.obstacles, field.distance,
+                          grid.resolution, grid.origin[0], grid.origin[1], field.margin, geom, *spawn_circle(geom),
+                          np.empty((4, 2)), car.wheelbase, car.max_steer, allow_reverse, drive_away_length(car)))
 
 
 def drive_away_length(vehicle: Vehicle) -> float:
@@ -192,7 +194,19 @@ def map_field_nb(maps, m):
 
 
 @njit(cache=True)
-def _has_room(pose, obst, res, ox, oy, geom, corners, wheelbase, max_steer, reverse, length):
+def _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners):
+    """True if the grown footprint ``geom`` at ``(x, y, th)`` touches an obstacle cell or the border. One
+    distance lookup clears the circle around the footprint (centre ``shift`` ahead, ``radius``) far from both;
+    the exact cell test decides the rest."""
+    scalars = (res, ox, oy, margin, 0.0, False)
+    if circle_clear_nb(x + shift * math.cos(th), y + shift * math.sin(th), radius, dist, scalars):
+        return False
+    return _rect_hits_cells(x, y, th, obst, res, ox, oy, geom, corners)
+
+
+@njit(cache=True)
+def _has_room(pose, obst, dist, res, ox, oy, margin, geom, shift, radius, corners, wheelbase, max_steer, reverse,
+              length):
     """True if one of the car's extreme arcs (full lock left or right, or straight; forward, and backward
     when it may reverse) stays clear for ``length`` metres from ``pose``."""
     steps = max(1, int(math.ceil(length / res)))
@@ -205,7 +219,7 @@ def _has_room(pose, obst, res, ox, oy, geom, corners, wheelbase, max_steer, reve
             free = True
             for _ in range(steps):
                 x, y, th = bicycle_arc_nb(x, y, th, direction * ds, steer, 1.0, wheelbase)
-                if _rect_hits_cells(x, y, th, obst, res, ox, oy, geom, corners):
+                if _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners):
                     free = False
                     break
             if free:
@@ -214,7 +228,8 @@ def _has_room(pose, obst, res, ox, oy, geom, corners, wheelbase, max_steer, reve
 
 
 @njit(cache=True)
-def _random_pose(key, episode, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, out):
+def _random_pose(key, episode, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift, radius,
+                 corners, out):
     """Draw a pose uniform over the map; returns its free-region label (0: rejected)."""
     h, w = obst.shape
     x = ox + w * res * counter_uniform(key, STREAM_TASK, episode, 3 * draw)
@@ -224,7 +239,7 @@ def _random_pose(key, episode, draw, obst, labels, res, ox, oy, spawn_geom, cent
     cr = int(math.floor((y + centre_shift * math.sin(th) - oy) / res))
     if cc < 0 or cr < 0 or cc >= w or cr >= h or labels[cr, cc] == 0:
         return 0
-    if _rect_hits_cells(x, y, th, obst, res, ox, oy, spawn_geom, corners):
+    if _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, spawn_geom, centre_shift, radius, corners):
         return 0
     out[0], out[1], out[2] = x, y, th
     return labels[cr, cc]
@@ -234,10 +249,11 @@ def task_args(active: np.ndarray, random_prob: float, min_distance: float, vehic
               stack: MapStack, allow_reverse: bool = True) -> tuple:
     """The arrays :func:`draw_task_nb` takes: the maps to draw from, the draw settings, the car's grown
     footprint and the scenarios' own tasks."""
-    shift = (vehicle.front - vehicle.rear_overhang) / 2  # rear axle to footprint centre
+    geom = spawn_geometry(vehicle)
+    shift, radius = spawn_circle(geom)
     settings = [random_prob, min_distance, shift, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse),
-                drive_away_length(vehicle)]
-    return (np.asarray(active, dtype=np.int64), np.array(settings), spawn_geometry(vehicle), stack.tasks)
+                drive_away_length(vehicle), radius]
+    return (np.asarray(active, dtype=np.int64), np.array(settings), geom, stack.tasks)
 
 
 @njit(cache=True)
@@ -248,7 +264,7 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
     """
     active, settings, spawn_geom, own = tasks
     random_prob, min_distance, centre_shift = settings[0], settings[1], settings[2]
-    wheelbase, max_steer, reverse, room = settings[3], settings[4], settings[5] > 0.0, settings[6]
+    wheelbase, max_steer, reverse, room, radius = settings[3], settings[4], settings[5] > 0.0, settings[6], settings[7]
     key, ep = keys[i], episodes[i]
     m = active[min(int(counter_uniform(key, STREAM_TASK, ep, 0) * active.shape[0]), active.shape[0] - 1)]
     out_map[i] = m
@@ -256,28 +272,37 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
     out_goal[i, :] = own[m, 3:]
     if counter_uniform(key, STREAM_TASK, ep, 1) >= random_prob:
         return
-    obst, _, res, ox, oy, _, _ = map_grid_nb(maps, m)
+    obst, dist, res, ox, oy, margin, _ = map_grid_nb(maps, m)
     labels = map_labels_nb(maps, m)
     start = np.empty(3)
     goal = np.empty(3)
     label = 0
     draw = 1  # draw indices 3 * draw .. 3 * draw + 2; draw 0 holds the two draws above
     for _ in range(MAX_POSE_DRAWS):
-        label = _random_pose(key, ep, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, start)
+        label = _random_pose(key, ep, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift,
+                             radius, corners, start)
         draw += 1
-        if label != 0 and _has_room(start, obst, res, ox, oy, spawn_geom, corners, wheelbase, max_steer, reverse,
-                                    room):
+        if label != 0 and _has_room(start, obst, dist, res, ox, oy, margin, spawn_geom, centre_shift, radius, corners,
+                                    wheelbase, max_steer, reverse, room):
             break
         label = 0
     if label == 0:
         return
     for _ in range(MAX_POSE_DRAWS):
-        got = _random_pose(key, ep, draw, obst, labels, res, ox, oy, spawn_geom, centre_shift, corners, goal)
+        got = _random_pose(key, ep, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift, radius,
+                           corners, goal)
         draw += 1
         if got == label and math.hypot(goal[0] - start[0], goal[1] - start[1]) >= min_distance:
             out_start[i, :] = start
             out_goal[i, :] = goal
             return
+
+
+def spawn_circle(geom: np.ndarray) -> tuple[float, float]:
+    """The circle around a footprint ``(front, rear, half width)``: its centre's distance ahead of the rear
+    axle and its radius."""
+    front, rear, half_width = (float(v) for v in geom)
+    return (front - rear) / 2, math.hypot((front + rear) / 2, half_width)
 
 
 def spawn_geometry(vehicle: Vehicle) -> np.ndarray:

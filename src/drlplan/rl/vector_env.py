@@ -51,8 +51,9 @@ class NavVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._everywhere = np.ones(self.num_envs, dtype=bool)  # every info key is set for every sub-env
-        self._everywhere.setflags(write=False)
+        everywhere = np.ones(self.num_envs, dtype=bool)  # every info key is set for every sub-env
+        everywhere.setflags(write=False)
+        self._info_masks = {f"_{key}": everywhere for key in self.sim.infos()}
         self._renderers = [EpisodeRenderer(self.sim, i) for i in range(self.num_envs)] if render_mode else []
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -78,7 +79,7 @@ class NavVectorEnv(VectorEnv):
 
     def step(self, actions):
         restart = self._autoreset
-        result = self.sim.step(actions, restart=restart if restart.any() else None)
+        result = self.sim.step(actions, restart=restart)
         self._autoreset = result.terminated | result.truncated
         for i, r in enumerate(self._renderers):
             if restart[i]:
@@ -88,8 +89,7 @@ class NavVectorEnv(VectorEnv):
         return result.obs, result.reward, result.terminated, result.truncated, self._infos()
 
     def _infos(self) -> dict[str, np.ndarray]:
-        infos = self.sim.infos()
-        return {**infos, **{f"_{key}": self._everywhere for key in infos}}
+        return self.sim.infos() | self._info_masks
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``(H, W, 3)`` uint8 frame per sub-env, or None without ``render_mode``."""
