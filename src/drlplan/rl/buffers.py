@@ -125,8 +125,9 @@ class ReplayBuffer:
         """``batch_size`` transitions drawn uniformly with replacement."""
         with self._lock:
             idx = torch.randint(0, self.size, (batch_size,), generator=generator)
-            return Batch(self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx],
-                         self.discounts[idx])
+            # index_select gathers rows several times faster than indexing with a tensor (t[idx]) on CPU.
+            return Batch(*(torch.index_select(t, 0, idx) for t in (self.obs, self.actions, self.rewards,
+                                                                   self.next_obs, self.discounts)))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to restore the buffer (stored rows and the pending windows)."""
