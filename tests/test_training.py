@@ -1,5 +1,5 @@
-"""Training: config loading and overrides, checkpoints (atomic, round trip, bad files), PSAC's task reversal,
-resume after ``kill -9`` of a training subprocess, and a short smoke training whose success rises."""
+"""Training: config loading and overrides, checkpoints (atomic, round trip, bad files), PSAC's task reversal and
+collector process, resume after ``kill -9`` of a training subprocess, and a short smoke training whose success rises."""
 
 from __future__ import annotations
 
@@ -108,6 +108,40 @@ def test_bidirectional_runs_each_drawn_task_in_reverse():
         if seen.all():
             break
     assert seen.all()
+
+
+def test_parallel_psac_learns_beside_a_collector_process_at_the_replay_ratio():
+    kwargs = {"num_envs": 4, "parallel": True, "bidirectional": True, "policy_sync_every": 5, "seed": 2,
+              "hidden": (16, 16), "batch_size": 32, "learning_starts": 200, "buffer_size": 5000,
+              "replay_ratio": 0.5}
+    with PSAC(SimConfig(**SMALL), **kwargs) as algo:
+        algo.run(1500)
+        process = algo._process
+        assert process.is_alive() and algo.collector is None  # the robots are stepped over there
+        algo.run(3000)
+        steps, updates = algo.env_steps, algo.sac.num_updates
+        assert 3000 <= steps < 3000 + 4
+        # Every step's transitions arrived (n-step windows still open hold at most n per robot) ...
+        assert algo.sac.buffer.added <= steps and algo.sac.buffer.added >= steps - 4 * (1 + algo.sac.n_step) - 200
+        # ... and the learner kept the replay ratio, at most policy_sync_every updates behind.
+        due = int(0.5 * (steps - 200)) - updates
+        assert 0 <= due <= 5 + 0.5 * 4 + 1
+        assert 0 < algo.take_lag() <= 2 * 5
+        episodes = algo.drain_episodes()
+        assert episodes and all(set(e) == {"return", "length", "success"} for e in episodes)
+    process.join(5)
+    assert algo._process is None and process.exitcode == 0
+
+
+def test_parallel_psac_reports_a_collector_process_that_died():
+    algo = PSAC(SimConfig(**SMALL), num_envs=2, parallel=True, bidirectional=False, hidden=(8,), batch_size=16,
+                learning_starts=50, buffer_size=1000)
+    algo.run(100)
+    algo._process.kill()
+    algo._process.join(5)
+    with pytest.raises(RuntimeError, match="collector process ended"):
+        algo.run(10_000)
+    algo.close()
 
 
 def write_config(tmp_path: Path, **fields) -> Path:

@@ -76,8 +76,9 @@ def run_psac(cfg: TrainConfig, clock_args: tuple) -> tuple[list[dict], int]:
                 policy_sync_every=cfg.policy_sync_every, seed=cfg.seed, **cfg.sac_kwargs())
     clock = _Clock(cfg, *clock_args, policy=lambda: batch_policy(algo.sac.actor))
     chunk = max(cfg.num_envs, 1000)
-    while not clock.done():
-        algo.run(algo.env_steps + chunk, should_stop=lambda: clock.elapsed() >= clock.next_eval)
+    with algo:
+        while not clock.done():
+            algo.run(algo.env_steps + chunk, should_stop=lambda: clock.elapsed() >= clock.next_eval)
     return clock.curve, algo.env_steps
 
 

@@ -38,15 +38,82 @@ class Batch(NamedTuple):
     discounts: torch.Tensor  # (B,) gamma^m, or 0 after a termination
 
 
+class NStepWindows:
+    """The last (at most ``n_step``) steps of each of ``num_envs`` environments not yet stored, turned into
+    n-step transitions as windows fill or episodes end (see the module docstring)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, num_envs: int = 1, *, n_step: int = 1, gamma: float = 0.99,
+                 next_step_autoreset: bool = True):
+        if num_envs < 1 or n_step < 1:
+            raise ValueError("num_envs and n_step must be positive")
+        self.num_envs, self.n_step, self.gamma = num_envs, int(n_step), float(gamma)
+        self.next_step_autoreset = next_step_autoreset
+        n = self.n_step
+        # Per-env window, oldest first.
+        self.obs = np.zeros((num_envs, n, obs_dim), dtype=np.float32)
+        self.act = np.zeros((num_envs, n, act_dim), dtype=np.float32)
+        self.rew = np.zeros((num_envs, n))
+        self.len = np.zeros(num_envs, dtype=np.int64)
+        self.restarting = np.zeros(num_envs, dtype=bool)
+        k = np.arange(n)
+        # _suffix[j, k] = gamma^(k - j) for k >= j: row j of rew @ _suffix.T is the return from slot j on.
+        self._suffix = np.where(k[None, :] >= k[:, None], self.gamma ** (k[None, :] - k[:, None]), 0.0)
+
+    def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray,
+            terminated: np.ndarray, truncated: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Record one step of every env (as :meth:`ReplayBuffer.add`); returns the finished transitions
+        ``(obs, actions, rewards, next_obs, discounts)``, one row each."""
+        obs, next_obs = np.asarray(obs, np.float32), np.asarray(next_obs, np.float32)
+        terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
+        valid = ~self.restarting if self.next_step_autoreset else np.ones(self.num_envs, dtype=bool)
+        ended = terminated | truncated
+        self.restarting = ended.copy()
+        env = np.flatnonzero(valid)
+        slot = self.len[env]
+        self.obs[env, slot] = obs[env]
+        self.act[env, slot] = np.asarray(actions, np.float32)[env]
+        self.rew[env, slot] = np.asarray(rewards, np.float64)[env]
+        self.len[env] += 1
+
+        full = np.flatnonzero(valid & ~ended & (self.len == self.n_step))
+        done = np.flatnonzero(valid & ended)
+        # A full window stores its oldest step with an n-step return and slides on by one.
+        rows = [(self.obs[full, 0], self.act[full, 0], self.rew[full] @ self._suffix[0],
+                 next_obs[full], np.full(full.size, self.gamma ** self.n_step))]
+        # An ended episode stores every step of its window, each with the return to the end.
+        if done.size:
+            lengths = self.len[done]
+            env_of, j = np.nonzero(np.arange(self.n_step)[None, :] < lengths[:, None])
+            returns = (self.rew[done] @ self._suffix.T)[env_of, j]
+            bootstrap = np.where(terminated[done][env_of], 0.0, self.gamma ** (lengths[env_of] - j))
+            rows.append((self.obs[done][env_of, j], self.act[done][env_of, j], returns,
+                         next_obs[done][env_of], bootstrap))
+        out = tuple(np.concatenate(parts) for parts in zip(*rows))
+        for w in (self.obs, self.act, self.rew):
+            w[full] = np.roll(w[full], -1, axis=1)
+        self.len[full] -= 1
+        self.len[done] = 0
+        self.rew[done] = 0.0
+        return out
+
+    def state(self) -> tuple[np.ndarray, ...]:
+        return self.obs.copy(), self.act.copy(), self.rew.copy(), self.len.copy(), self.restarting.copy()
+
+    def load(self, state: tuple[np.ndarray, ...]) -> None:
+        self.obs, self.act, self.rew, self.len, self.restarting = (w.copy() for w in state)
+
+
 class ReplayBuffer:
     """A ring of ``capacity`` n-step transitions fed by ``num_envs`` environments stepped together."""
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, num_envs: int = 1, *, n_step: int = 1,
                  gamma: float = 0.99, next_step_autoreset: bool = True):
-        if capacity < 1 or num_envs < 1 or n_step < 1:
-            raise ValueError("capacity, num_envs and n_step must be positive")
+        if capacity < 1:
+            raise ValueError("capacity must be positive")
+        self.windows = NStepWindows(obs_dim, act_dim, num_envs, n_step=n_step, gamma=gamma,
+                                    next_step_autoreset=next_step_autoreset)
         self.capacity, self.obs_dim, self.act_dim, self.num_envs = int(capacity), obs_dim, act_dim, num_envs
-        self.n_step, self.gamma, self.next_step_autoreset = int(n_step), float(gamma), next_step_autoreset
+        self.n_step, self.gamma = self.windows.n_step, self.windows.gamma
         self.obs = torch.zeros(self.capacity, obs_dim)
         self.actions = torch.zeros(self.capacity, act_dim)
         self.rewards = torch.zeros(self.capacity)
@@ -55,16 +122,6 @@ class ReplayBuffer:
         self.pos = 0  # next row to write
         self.size = 0
         self.added = 0  # transitions stored since the start
-        n = self.n_step
-        # Per-env window of the last (at most n) steps not yet stored, oldest first.
-        self._w_obs = np.zeros((num_envs, n, obs_dim), dtype=np.float32)
-        self._w_act = np.zeros((num_envs, n, act_dim), dtype=np.float32)
-        self._w_rew = np.zeros((num_envs, n))
-        self._w_len = np.zeros(num_envs, dtype=np.int64)
-        self._restarting = np.zeros(num_envs, dtype=bool)
-        k = np.arange(n)
-        # _suffix[j, k] = gamma^(k - j) for k >= j: row j of w_rew @ _suffix.T is the return from slot j on.
-        self._suffix = np.where(k[None, :] >= k[:, None], self.gamma ** (k[None, :] - k[:, None]), 0.0)
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
@@ -74,39 +131,10 @@ class ReplayBuffer:
             terminated: np.ndarray, truncated: np.ndarray) -> None:
         """Record one step of every env: ``(num_envs, ...)`` arrays as a vector env returns them, ``actions``
         in ``[-1, 1]``. Autoreset rows are dropped; finished n-step windows are stored."""
-        obs, next_obs = np.asarray(obs, np.float32), np.asarray(next_obs, np.float32)
-        terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
-        valid = ~self._restarting if self.next_step_autoreset else np.ones(self.num_envs, dtype=bool)
-        ended = terminated | truncated
-        self._restarting = ended.copy()
-        env = np.flatnonzero(valid)
-        slot = self._w_len[env]
-        self._w_obs[env, slot] = obs[env]
-        self._w_act[env, slot] = np.asarray(actions, np.float32)[env]
-        self._w_rew[env, slot] = np.asarray(rewards, np.float64)[env]
-        self._w_len[env] += 1
+        self.store(*self.windows.add(obs, actions, rewards, next_obs, terminated, truncated))
 
-        full = np.flatnonzero(valid & ~ended & (self._w_len == self.n_step))
-        done = np.flatnonzero(valid & ended)
-        # A full window stores its oldest step with an n-step return and slides on by one.
-        rows = [(self._w_obs[full, 0], self._w_act[full, 0], self._w_rew[full] @ self._suffix[0],
-                 next_obs[full], np.full(full.size, self.gamma ** self.n_step))]
-        # An ended episode stores every step of its window, each with the return to the end.
-        if done.size:
-            lengths = self._w_len[done]
-            env_of, j = np.nonzero(np.arange(self.n_step)[None, :] < lengths[:, None])
-            returns = (self._w_rew[done] @ self._suffix.T)[env_of, j]
-            bootstrap = np.where(terminated[done][env_of], 0.0, self.gamma ** (lengths[env_of] - j))
-            rows.append((self._w_obs[done][env_of, j], self._w_act[done][env_of, j], returns,
-                         next_obs[done][env_of], bootstrap))
-        self._store(*(np.concatenate(parts) for parts in zip(*rows)))
-        for w in (self._w_obs, self._w_act, self._w_rew):
-            w[full] = np.roll(w[full], -1, axis=1)
-        self._w_len[full] -= 1
-        self._w_len[done] = 0
-        self._w_rew[done] = 0.0
-
-    def _store(self, obs, actions, rewards, next_obs, discounts) -> None:
+    def store(self, obs, actions, rewards, next_obs, discounts) -> None:
+        """Store finished transitions (as :meth:`NStepWindows.add` returns them), overwriting the oldest."""
         m = obs.shape[0]
         if m == 0:
             return
@@ -137,8 +165,7 @@ class ReplayBuffer:
                     "size": n, "added": self.added, "obs": self.obs[:n].clone(),
                     "actions": self.actions[:n].clone(), "rewards": self.rewards[:n].clone(),
                     "next_obs": self.next_obs[:n].clone(), "discounts": self.discounts[:n].clone(),
-                    "windows": (self._w_obs.copy(), self._w_act.copy(), self._w_rew.copy(), self._w_len.copy(),
-                                self._restarting.copy())}
+                    "windows": self.windows.state()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` (the capacity, n and gamma must match)."""
@@ -149,5 +176,4 @@ class ReplayBuffer:
             for name in ("obs", "actions", "rewards", "next_obs", "discounts"):
                 getattr(self, name)[:n] = state[name]
             self.pos, self.size, self.added = state["pos"], n, state["added"]
-            self._w_obs, self._w_act, self._w_rew, self._w_len, self._restarting = (
-                w.copy() for w in state["windows"])
+            self.windows.load(state["windows"])

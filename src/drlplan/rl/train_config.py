@@ -33,7 +33,7 @@ class TrainConfig:
     sim: dict = field(default_factory=dict)
     num_envs: int = 32  # robots stepped as one batch
     # --- PSAC switches (num_envs=1, parallel and bidirectional off: plain SAC)
-    parallel: bool = True  # collector thread beside the learner
+    parallel: bool = True  # collector process beside the learner
     bidirectional: bool = True  # every drawn task also runs goal-to-start
     policy_sync_every: int = 50  # learner updates between weight copies to the collector (bounds the lag)
     # --- SAC

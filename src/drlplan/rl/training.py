@@ -205,7 +205,7 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
             steps = algo.env_steps
             if steps >= next_log or steps >= config.total_steps or out_of_time():
                 next_log += config.log_every
-                episodes = algo.collector.drain()
+                episodes = algo.drain_episodes()
                 recent.extend(e["success"] for e in episodes)
                 now = time.perf_counter()
                 scalars = {k: float(v) for k, v in latest.items()}
@@ -232,6 +232,7 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
         final = evals[-1][1]
         checkpoint()
     finally:
+        algo.close()
         bar.close()
         log.close()
     save_policy(algo.sac.actor, run_dir / "policy.npz", action_low=algo.sac.action_low,
