@@ -31,9 +31,10 @@ SECTIONS = [
                         "steps, 3 seeds, SB3's SAC in the same run, torch on both cores (the machine otherwise idle)."),
     ("train.md", "**Training ablation** — `drlplan bench train --minutes 8 --eval-minutes 0.5 --set "
                  "replay_ratio=0.1`: wall-clock to 90 % success on the default task (each arm capped at 8 "
-                 "minutes, evaluated every half minute of training; seed 0). The replay ratio of 0.1 was picked "
-                 "from two PSAC-only trial runs (0.1: 2.0 min, 0.05: 2.5 min; 0.25, the default task's value, "
-                 "took 3.0 min in the previous ablation) and is used by every arm."),
+                 "minutes, evaluated every half minute of training; seed 0; PSAC's collector in its own process). "
+                 "The replay ratio of 0.1 was picked from two PSAC-only trial runs in an earlier session (0.1: "
+                 "2.0 min, 0.05: 2.5 min; 0.25, the default task's value, took 3.0 min then) and is used by "
+                 "every arm."),
     ("train_seed1.md", "The same for SB3 and PSAC with seed 1 — `drlplan bench train --arms sb3 psac --minutes 7 "
                        "--eval-minutes 0.5 --set replay_ratio=0.1 --set seed=1`:"),
     ("train_seed2.md", "And with seed 2 (`--set seed=2`):"),
