@@ -15,8 +15,10 @@ of the finished episode to the first of the next one and must not be learned. Th
 envs ended on the previous :meth:`ReplayBuffer.add` and drops their next row (``next_step_autoreset=False``
 for envs that restart at once, e.g. a single ``gymnasium.Env`` reset by hand).
 
-The buffer is a ring of torch tensors (sampling needs no conversion); :meth:`add` and :meth:`sample` take a
-lock, so one thread may collect while another learns.
+:class:`NStepWindows` holds each env's open window and turns finished ones into transitions; the
+:class:`ReplayBuffer` stores them in a ring of torch tensors (sampling needs no conversion). PSAC's collector
+process keeps only the windows and sends the transitions to the learner's :meth:`ReplayBuffer.store`.
+:meth:`ReplayBuffer.add`, ``store`` and ``sample`` take a lock, so one thread may collect while another learns.
 """
 
 from __future__ import annotations
