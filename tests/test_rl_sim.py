@@ -161,6 +161,8 @@ def test_restarting_robots_start_a_new_episode_instead_of_moving():
     assert sim.steps.tolist() == [2, 0] and sim.episode.tolist() == [0, 1]
     assert sim.pose[1].tolist() == list(sim.start[1]) and sim.speed[1] == 0.0
     assert out.reward[1] == 0.0 and not out.terminated[1] and not out.truncated[1]
+    with pytest.raises(ValueError, match="restart must be a boolean mask of shape"):
+        sim.step(np.ones((2, 2)), restart=np.array([1]))  # robot indices are not a mask
 
 
 # ----------------------------------------------------------------------------- tasks

@@ -270,7 +270,8 @@ class PSAC:
             self._conn.send(("weights", weights, self._synced_at))
 
     def close(self) -> None:
-        """Stop the collector process (``parallel``); training can go on later with a new one."""
+        """Stop the collector process (``parallel``). A later :meth:`run` starts a new one, whose robots start
+        again from their seeds."""
         if self._process is not None:
             self._finalizer()
             self._process, self._conn = None, None

@@ -360,6 +360,9 @@ class NavSim:
             raise ValueError(f"actions must be finite: NaN or inf for robot(s) {bad[:10].tolist()}")
         self._modes.fill(STEP)
         if restart is not None:
+            restart = np.asarray(restart)
+            if restart.dtype != bool or restart.shape != (n,):
+                raise ValueError(f"restart must be a boolean mask of shape ({n},), got {restart.dtype} {restart.shape}")
             np.copyto(self._modes, NEW_TASK, where=restart)
         self._update(self._all, a)
         if self.curriculum is not None:
