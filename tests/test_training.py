@@ -121,14 +121,16 @@ def test_parallel_psac_learns_beside_a_collector_process_at_the_replay_ratio():
         algo.run(3000)
         steps, updates = algo.env_steps, algo.sac.num_updates
         assert 3000 <= steps < 3000 + 4
-        # Every step's transitions arrived (n-step windows still open hold at most n per robot) ...
-        assert algo.sac.buffer.added <= steps and algo.sac.buffer.added >= steps - 4 * (1 + algo.sac.n_step) - 200
+        episodes = algo.drain_episodes()
+        assert episodes and all(set(e) == {"return", "length", "success"} for e in episodes)
+        # Every step's transition arrived, less the autoreset step after each finished episode (up to one per
+        # robot still to come) and the rows in open n-step windows (at most n - 1 per robot) ...
+        open_rows = 4 * (algo.sac.n_step - 1)
+        assert steps - len(episodes) - open_rows <= algo.sac.buffer.added <= steps - len(episodes) + 4
         # ... and the learner kept the replay ratio, at most policy_sync_every updates behind.
         due = int(0.5 * (steps - 200)) - updates
         assert 0 <= due <= 5 + 0.5 * 4 + 1
         assert 0 < algo.take_lag() <= 2 * 5
-        episodes = algo.drain_episodes()
-        assert episodes and all(set(e) == {"return", "length", "success"} for e in episodes)
     process.join(5)
     assert algo._process is None and process.exitcode == 0
 
