@@ -38,6 +38,10 @@ SECTIONS = [
     ("train_seed1.md", "The same for SB3 and PSAC with seed 1 — `drlplan bench train --arms sb3 psac --minutes 7 "
                        "--eval-minutes 0.5 --set replay_ratio=0.1 --set seed=1`:"),
     ("train_seed2.md", "And with seed 2 (`--set seed=2`):"),
+    ("train_rr1_32.md", "At a lower replay ratio, one update per 32 env steps (one per vector step of SB3's 32 "
+                        "robots), seed 0 — `drlplan bench train --arms psac sb3 --minutes 8 --eval-minutes 0.5 "
+                        "--set replay_ratio=0.03125`. Collection is a larger share of SB3's time here, but SB3 "
+                        "gains more from the extra data than PSAC does:"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
