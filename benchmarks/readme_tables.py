@@ -42,6 +42,7 @@ SECTIONS = [
                         "robots), seed 0 — `drlplan bench train --arms psac sb3 --minutes 8 --eval-minutes 0.5 "
                         "--set replay_ratio=0.03125`. Collection is a larger share of SB3's time here, but SB3 "
                         "gains more from the extra data than PSAC does:"),
+    ("train_rr1_32_seed1.md", "The same with seed 1 (`--minutes 7 --set seed=1`):"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
