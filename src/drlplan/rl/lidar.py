@@ -18,7 +18,6 @@ import math
 
 import numpy as np
 from numba import njit, prange
-from scipy import ndimage
 
 from drlplan.world.grid import OccupancyGrid
 
