@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from drlplan.rl.config import SimConfig
-from drlplan.rl.lidar import beam_angles, cast_rays, quadrant, ray_field, reference_ranges
+from drlplan.rl.lidar import beam_angles, cast_rays, ray_field, reference_ranges
 from drlplan.rl.sim import NavSim
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import Scenario, make_scenario
@@ -81,32 +81,21 @@ def test_sensor_offset_moves_the_origin_along_the_heading():
     assert np.array_equal(cast_rays(grid, pose, 16, 5.0, offset=0.3), cast_rays(grid, shifted, 16, 5.0))
 
 
-def test_each_quadrant_plane_holds_the_largest_free_square_toward_it():
+def test_free_rings_are_the_largest_free_boxes():
     grid = random_grid(5, density=0.02)
     field = ray_field(grid)
-    assert field.shape == (4, grid.height + 2, grid.width + 2) and field.dtype == np.int8
-    assert (field[:, 0] == -1).all() and (field[:, :, -1] == -1).all()
-    assert (field[:, 1:-1, 1:-1][:, grid.obstacles] == -1).all()
+    assert field.shape == (grid.height + 2, grid.width + 2) and field.dtype == np.int8
+    assert (field[0] == -1).all() and (field[:, -1] == -1).all()
+    assert (field[1:-1, 1:-1][grid.obstacles] == -1).all()
     blocked = np.pad(grid.obstacles, 1, constant_values=True)
-    h, w = blocked.shape
     rng = np.random.default_rng(0)
-    sizes = []
     for row, col in zip(rng.integers(1, grid.height + 1, 400), rng.integers(1, grid.width + 1, 400)):
-        for q, (dx, dy) in enumerate([(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)]):
-            assert quadrant(dx, dy) == q
-            k = int(field[q, row, col])
-            if k < 0:
-                assert blocked[row, col]
-                continue
-
-            def square(n):  # the n x n cells from (row, col) toward the quadrant, clipped to the array
-                rows = slice(row, min(row + n, h)) if dy > 0 else slice(max(row - n + 1, 0), row + 1)
-                cols = slice(col, min(col + n, w)) if dx > 0 else slice(max(col - n + 1, 0), col + 1)
-                return blocked[rows, cols]
-
-            assert not square(k + 1).any() and square(k + 2).any()  # free, and one size more is not
-            sizes.append(k)
-    assert max(sizes) >= 5  # the check also covers large squares
+        k = int(field[row, col])
+        if k < 0:
+            continue
+        box = blocked[max(row - k, 0):row + k + 1, max(col - k, 0):col + k + 1]
+        wider = blocked[max(row - k - 1, 0):row + k + 2, max(col - k - 1, 0):col + k + 2]
+        assert not box.any() and wider.any()  # the box is free, and one more ring is not
 
 
 def test_beam_layout():

@@ -1,12 +1,12 @@
 """A 360-degree 2D lidar by exact ray casting on an occupancy grid.
 
 A beam's range is the distance from the sensor to the first point of an obstacle cell (a closed square) or of
-the map's border along the beam, capped at the maximum range. :func:`scan_nb` walks each ray through squares
-of free cells: for each of the four diagonal directions (quadrants), every free cell stores the size of the
-largest free square that has the cell at one corner and opens toward that quadrant, so a ray heading into the
-quadrant may cross the whole square in one step and lands exactly on the face it leaves by. Next to obstacles
-the squares shrink to single cells and the walk becomes the Amanatides-Woo cell traversal; the result is
-exact either way. Beam ``k`` of ``B`` points ``2 pi k / B`` counter-clockwise from the heading.
+the map's border along the beam, capped at the maximum range. :func:`scan_nb` walks each ray through boxes of
+free cells: every free cell stores how many rings of free cells surround it (its chessboard distance to the
+nearest blocked cell, less one), so the ray may leave the whole square of ``2k + 1`` cells around its current
+cell in one step and lands exactly on the box face it crosses. Next to obstacles the boxes shrink to single
+cells and the walk becomes the Amanatides-Woo cell traversal; the result is exact either way. Beam ``k`` of
+``B`` points ``2 pi k / B`` counter-clockwise from the heading.
 
 :func:`reference_ranges` is the slow brute-force check: every ray against every obstacle square (slab test)
 and the border, in plain numpy.
@@ -18,10 +18,11 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from scipy import ndimage
 
 from drlplan.world.grid import OccupancyGrid
 
-#: Square sizes stored at most (int8); a smaller square is still free, so capping only costs steps in huge spaces.
+#: Free rings stored at most (int8); a smaller box is still free, so capping only costs steps in huge spaces.
 _MAX_RINGS = 127
 
 
@@ -30,45 +31,16 @@ def beam_angles(beams: int) -> np.ndarray:
     return 2.0 * math.pi * np.arange(beams) / beams
 
 
-@njit(cache=True, inline="always")
-def quadrant(dx: float, dy: float) -> int:
-    """The quadrant plane of :func:`ray_field` that a ray along ``(dx, dy)`` reads (a zero component counts as
-    positive): bit 0 set for ``dx < 0``, bit 1 for ``dy < 0``."""
-    return (1 if dx < 0.0 else 0) + (2 if dy < 0.0 else 0)
-
-
 def ray_field(grid: OccupancyGrid) -> np.ndarray:
-    """The one array the ray caster reads: ``(4, height + 2, width + 2)`` int8, the grid padded by a ring of cells.
+    """The one array the ray caster reads: ``(height + 2, width + 2)`` int8, padded by a ring of cells.
 
-    Obstacle cells and the ring (the map's border) hold -1 in every plane. In plane ``q`` (see
-    :func:`quadrant`) a free cell ``(r, c)`` holds the largest ``k`` such that the ``(k + 1) x (k + 1)`` cells
-    from it toward the quadrant (rows ``r .. r + k`` for ``dy >= 0``, ``r - k .. r`` otherwise; columns alike)
-    are free, capped at 127.
+    Obstacle cells and the ring (the map's border) hold -1; a free cell holds ``k >= 0`` such that every
+    cell within ``k`` rows and ``k`` columns of it is free (the chessboard distance to the nearest blocked
+    cell, less one, capped at 127).
     """
     free = np.pad(~grid.obstacles, 1, constant_values=False)
-    return _anchored_squares(free)
-
-
-@njit(cache=True)
-def _anchored_squares(free):
-    # The largest-square recurrence, swept from the far corner of each quadrant: a cell's square reaches one
-    # further than the smallest of its three neighbours' toward that quadrant.
-    h, w = free.shape
-    out = np.empty((4, h, w), dtype=np.int8)
-    for q in range(4):
-        sx, sy = (-1 if q & 1 else 1), (-1 if q & 2 else 1)
-        for i in range(h):
-            r = h - 1 - i if sy > 0 else i
-            for j in range(w):
-                c = w - 1 - j if sx > 0 else j
-                if not free[r, c]:
-                    out[q, r, c] = -1
-                elif not (0 <= r + sy < h and 0 <= c + sx < w):
-                    out[q, r, c] = 0
-                else:
-                    k = min(out[q, r + sy, c], out[q, r, c + sx], out[q, r + sy, c + sx]) + 1
-                    out[q, r, c] = min(k, _MAX_RINGS)
-    return out
+    rings = ndimage.distance_transform_cdt(free, metric="chessboard") - 1
+    return np.minimum(rings, _MAX_RINGS).astype(np.int8)
 
 
 # A ray's state while it is cast, in cells of the padded ray field (cell (r, c) spans [c, c + 1) x [r, r + 1)):
@@ -84,7 +56,7 @@ def _ray_start(gx, gy, dx, dy):
     """
     inv_x = 1.0 / dx if dx != 0.0 else np.inf
     inv_y = 1.0 / dy if dy != 0.0 else np.inf
-    # A square of size k + 1 from column c is left through x = c + k + 1 going right, x = c - k going left.
+    # A box of k rings around column c is left through x = c + k + 1 going right, x = c - k going left.
     face_x = (1.0 if dx >= 0.0 else 0.0) - gx
     face_y = (1.0 if dy >= 0.0 else 0.0) - gy
     return (0.0, int(gx), int(gy)), (face_x, face_y, inv_x, inv_y)
@@ -92,27 +64,26 @@ def _ray_start(gx, gy, dx, dy):
 
 @njit(cache=True, inline="always")
 def _ray_step(state, ray, field, base, width, gx, gy, dx, dy, reach):
-    """Leave the free square from the ray's current cell through the face the ray crosses first, or finish
-    (an obstacle cell entered, or the range ``reach`` in cells passed); ``field`` holds the ray's quadrant
-    plane row-major from index ``base``."""
+    """Leave the free box around the ray's current cell through the face the ray crosses first, or finish
+    (an obstacle cell entered, or the range ``reach`` in cells passed); ``field`` holds the ray field row-major
+    from index ``base``."""
     t, c, r = state
     if c < 0:
         return state
-    k = field[base + r * width + c]
-    if k < 0:
+    rings = field[base + r * width + c]
+    if rings < 0:
         return (min(t, reach), -1, r)
     if t >= reach:
         return (reach, -1, r)
     face_x, face_y, inv_x, inv_y = ray
-    right, up = inv_x > 0.0, inv_y > 0.0
-    t_x = ((c + k if right else c - k) + face_x) * inv_x
-    t_y = ((r + k if up else r - k) + face_y) * inv_y
-    # The crossing point lies on the square's boundary; clamping keeps rounding from leaving it sideways.
+    t_x = ((c + rings if inv_x > 0.0 else c - rings) + face_x) * inv_x
+    t_y = ((r + rings if inv_y > 0.0 else r - rings) + face_y) * inv_y
+    # The crossing point lies on the box's boundary; clamping keeps rounding from leaving the box sideways.
     if t_x < t_y:
-        row = min(max(int(gy + t_x * dy), r if up else r - k), r + k if up else r)
-        return (t_x, c + k + 1 if right else c - k - 1, row)
-    col = min(max(int(gx + t_y * dx), c if right else c - k), c + k if right else c)
-    return (t_y, col, r + k + 1 if up else r - k - 1)
+        row = min(max(int(gy + t_x * dy), r - rings), r + rings)
+        return (t_x, c + rings + 1 if inv_x > 0.0 else c - rings - 1, row)
+    col = min(max(int(gx + t_y * dx), c - rings), c + rings)
+    return (t_y, col, r + rings + 1 if inv_y > 0.0 else r - rings - 1)
 
 
 @njit(cache=True, inline="always")
@@ -124,10 +95,10 @@ def _direction(c, s, beam_cos, beam_sin, k):
 def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_cos, beam_sin, max_range, out):
     """Fill ``out`` with the ranges (m) of all beams of a lidar ``offset`` ahead of a rear-axle pose (numba).
 
-    The map (resolution ``res``, origin ``(ox, oy)``) is given by its :func:`ray_field` of four planes of
-    ``height x width`` cells stored flat in ``field`` from index ``base``. A sensor outside the map or in an
-    obstacle reads 0. ``(c, s)`` are the cosine and sine of the heading; ``beam_cos`` and ``beam_sin`` those
-    of :func:`beam_angles`, rotated here by the heading.
+    The map (resolution ``res``, origin ``(ox, oy)``) is given by its :func:`ray_field` of ``height x width``
+    cells stored flat in ``field`` from index ``base``. A sensor outside the map or in an obstacle reads 0.
+    ``(c, s)`` are the cosine and sine of the heading; ``beam_cos`` and ``beam_sin`` those of
+    :func:`beam_angles`, rotated here by the heading.
     """
     gx = (x + offset * c - ox) / res + 1.0
     gy = (y + offset * s - oy) / res + 1.0
@@ -135,7 +106,6 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_co
         out[:] = 0.0
         return
     reach = max_range / res
-    plane = height * width
     beams = beam_cos.shape[0]
     # Four beams at a time: their independent steps overlap in the CPU (each step waits for a memory load).
     for k in range(0, beams, 4):
@@ -144,17 +114,15 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_co
         dxb, dyb = _direction(c, s, beam_cos, beam_sin, k1)
         dxc, dyc = _direction(c, s, beam_cos, beam_sin, k2)
         dxd, dyd = _direction(c, s, beam_cos, beam_sin, k3)
-        qa, qb = base + plane * quadrant(dxa, dya), base + plane * quadrant(dxb, dyb)
-        qc, qd = base + plane * quadrant(dxc, dyc), base + plane * quadrant(dxd, dyd)
         a, ray_a = _ray_start(gx, gy, dxa, dya)
         b, ray_b = _ray_start(gx, gy, dxb, dyb)
         e, ray_c = _ray_start(gx, gy, dxc, dyc)
         f, ray_d = _ray_start(gx, gy, dxd, dyd)
         while a[1] >= 0 or b[1] >= 0 or e[1] >= 0 or f[1] >= 0:  # until all four have finished
-            a = _ray_step(a, ray_a, field, qa, width, gx, gy, dxa, dya, reach)
-            b = _ray_step(b, ray_b, field, qb, width, gx, gy, dxb, dyb, reach)
-            e = _ray_step(e, ray_c, field, qc, width, gx, gy, dxc, dyc, reach)
-            f = _ray_step(f, ray_d, field, qd, width, gx, gy, dxd, dyd, reach)
+            a = _ray_step(a, ray_a, field, base, width, gx, gy, dxa, dya, reach)
+            b = _ray_step(b, ray_b, field, base, width, gx, gy, dxb, dyb, reach)
+            e = _ray_step(e, ray_c, field, base, width, gx, gy, dxc, dyc, reach)
+            f = _ray_step(f, ray_d, field, base, width, gx, gy, dxd, dyd, reach)
         out[k], out[k1], out[k2], out[k3] = a[0] * res, b[0] * res, e[0] * res, f[0] * res
 
 
@@ -171,7 +139,7 @@ def cast_rays(grid: OccupancyGrid, poses, beams: int, max_range: float, offset: 
     out = np.empty((poses.shape[0], beams))
     angles = beam_angles(beams)
     field = ray_field(grid)
-    _cast_many(poses, np.cos(angles), np.sin(angles), field.ravel(), field.shape[1], field.shape[2],
+    _cast_many(poses, np.cos(angles), np.sin(angles), field.ravel(), field.shape[0], field.shape[1],
                grid.resolution, grid.origin[0], grid.origin[1], float(max_range), float(offset), out)
     return out
 

@@ -131,7 +131,7 @@ class MapStack:
         self.scenarios = tuple(scenarios)
         grids = [s.grid for s in self.scenarios]
         self.offsets = _block_offsets([g.width * g.height for g in grids])
-        self.field_offsets = _block_offsets([4 * (g.width + 2) * (g.height + 2) for g in grids])
+        self.field_offsets = _block_offsets([(g.width + 2) * (g.height + 2) for g in grids])
         self.shapes = np.array([[g.height, g.width] for g in grids], dtype=np.int64)
         self.geo = np.array([[g.resolution, g.origin[0], g.origin[1]] for g in grids])
         self.extent = np.array([g.extent for g in grids])
@@ -188,8 +188,7 @@ def map_labels_nb(maps, m):
 
 @njit(cache=True)
 def map_field_nb(maps, m):
-    """The lidar field of map ``m``: ``(flat array, first index, height, width)`` of its four padded planes
-    (numba)."""
+    """The lidar field of map ``m``: ``(flat array, first index, height, width)`` of the padded block (numba)."""
     _, _, _, field, _, field_offsets, shapes, _, _, _ = maps
     return field, field_offsets[m], shapes[m, 0] + 2, shapes[m, 1] + 2
 
