@@ -6,7 +6,8 @@ Both learners use the RL-Zoo settings for Pendulum-v1 (learning rate 1e-3, SAC d
 networks, batch 256, buffer 1e6, 100 random steps, one update per step, tau 0.005, gamma 0.99, learned
 temperature) and train ``--steps`` env steps per seed, taking turns seed by seed so that load elsewhere on
 the machine hits both alike. Each trained policy is scored by the mean return of ``--eval-episodes``
-deterministic episodes on held-out seeds. Torch is pinned to ``--threads`` threads (default one) for both.
+deterministic episodes on held-out seeds. Torch is pinned to ``--threads`` threads (default one) for both,
+and denormal floats are flushed to zero for both, as ``drlplan train`` and ``drlplan bench train`` do.
 Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes ``DIR/sac_pendulum.json`` and
 ``DIR/sac_pendulum.md``.
 """
@@ -74,7 +75,7 @@ def summarise(rows: list[dict], key: str) -> dict:
 
 def table(rows: list[dict], ours: dict, sb3: dict | None, steps: int, threads: int) -> str:
     lines = [(f"SAC on {ENV_ID}, {steps:,} steps per seed, torch threads: {threads} "
-              "(return: mean of deterministic episodes on held-out seeds)"), ""]
+              "(return: mean of deterministic episodes on held-out seeds; denormals flushed for both)"), ""]
     head = "| seed | ours: return | ours: steps/s |" + (" SB3: return | SB3: steps/s |" if sb3 else "")
     lines += [head, "|---:|---:|---:|" + ("---:|---:|" if sb3 else "")]
     for r in rows:
@@ -105,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
+    torch.set_flush_denormal(True)  # denormal floats slow CPU arithmetic; the setting is global, so both share it
     rows = []
     for seed in args.seeds:
         row = {"seed": seed, "ours": run_ours(seed, args.steps, args.eval_episodes)}
@@ -117,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     sb3 = None if args.no_sb3 else summarise(rows, "sb3")
     text = table(rows, ours, sb3, args.steps, args.threads)
     payload = {"benchmark": "sac-pendulum", "env": ENV_ID, "steps": args.steps, "settings": RL_ZOO,
-               "torch_threads": torch.get_num_threads(), "rows": rows, "ours": ours, "sb3": sb3,
+               "torch_threads": torch.get_num_threads(), "flush_denormal": True, "rows": rows, "ours": ours, "sb3": sb3,
                "speedup": None if sb3 is None else ours["median_steps_per_s"] / sb3["median_steps_per_s"],
                "versions": versions("torch", "gymnasium", "stable-baselines3", "numpy")}
     write_results(args.out, "sac_pendulum", payload, text)
