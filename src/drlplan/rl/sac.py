@@ -141,6 +141,9 @@ class SAC:
     ``env`` gives the spaces (and is what :meth:`learn` trains on); every hyperparameter is a keyword with
     the SB3/CleanRL default. ``replay_ratio`` is gradient updates per env step; ``ent_coef`` is ``"auto"``
     (learned, starting at ``init_alpha``) or a fixed number; ``target_entropy`` defaults to ``-|A|``.
+
+    On a CPU, call ``torch.set_flush_denormal(True)`` before training (``drlplan train`` does): denormal
+    floats slow the arithmetic, by about an eighth of each step on Pendulum-v1.
     """
 
     def __init__(self, env: gym.Env | VectorEnv, *, learning_rate: float = 3e-4, buffer_size: int = 1_000_000,
