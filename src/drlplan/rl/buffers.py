@@ -99,9 +99,11 @@ class NStepWindows:
         return out
 
     def state(self) -> tuple[np.ndarray, ...]:
+        """Copies of the open windows, for a checkpoint."""
         return self.obs.copy(), self.act.copy(), self.rew.copy(), self.len.copy(), self.restarting.copy()
 
     def load(self, state: tuple[np.ndarray, ...]) -> None:
+        """Restore windows saved by :meth:`state`."""
         self.obs, self.act, self.rew, self.len, self.restarting = (w.copy() for w in state)
 
 
