@@ -135,6 +135,27 @@ def test_parallel_psac_learns_beside_a_collector_process_at_the_replay_ratio():
     assert algo._process is None and process.exitcode == 0
 
 
+def test_parallel_psac_never_waits_for_a_collector_at_its_allowance():
+    # At a replay ratio far below one update per batch step the learner is often idle; it must then wait
+    # only while the collector may still send, never for a collector that has stopped at its allowance.
+    kwargs = {"num_envs": 4, "parallel": True, "bidirectional": False, "policy_sync_every": 5, "seed": 0,
+              "hidden": (8,), "batch_size": 16, "learning_starts": 50, "buffer_size": 5000,
+              "replay_ratio": 1 / 64}
+    with PSAC(SimConfig(**SMALL), **kwargs) as algo:
+        receive, stalled = algo._receive, []
+
+        def watched(timeout: float = 0.0) -> None:
+            if timeout and algo.env_steps >= algo._allowed:
+                stalled.append((algo.env_steps, algo._allowed))
+            receive(timeout)
+
+        algo._receive = watched
+        for chunk in range(1, 13):
+            algo.run(100 * chunk)
+        assert 1200 <= algo.env_steps < 1200 + 4 and algo.sac.num_updates > 0
+    assert stalled == []
+
+
 def test_parallel_psac_reports_a_collector_process_that_died():
     algo = PSAC(SimConfig(**SMALL), num_envs=2, parallel=True, bidirectional=False, hidden=(8,), batch_size=16,
                 learning_starts=50, buffer_size=1000)
@@ -207,3 +228,13 @@ def test_smoke_training_success_rises(tmp_path):
     assert evals[0] <= 0.2 and evals[-1] >= 0.6
     for name in ("config.yaml", "run.json", "summary.json", "policy.npz", "training_curve.png"):
         assert (run / name).is_file()
+
+
+@pytest.mark.parametrize(("replay_ratio", "num_envs", "schedule"),
+                         [(0.1, 32, (1, 3)), (1 / 32, 32, (1, 1)), (1 / 128, 32, (4, 1)), (0.25, 1, (4, 1))])
+def test_sb3_arm_trains_at_the_replay_ratio(replay_ratio, num_envs, schedule):
+    from drlplan.bench.train import sb3_schedule
+
+    train_freq, gradient_steps = sb3_schedule(replay_ratio, num_envs)
+    assert (train_freq, gradient_steps) == schedule
+    assert gradient_steps / (train_freq * num_envs) == pytest.approx(replay_ratio, rel=0.07)

@@ -8,7 +8,8 @@ n-step returns, each capped at ``--minutes`` of wall-clock:
 
 * ``sb3``: Stable-Baselines3's SAC on the config's ``num_envs`` robots of the same array simulator
   (:class:`~drlplan.rl.vector_env.NavVectorEnv`'s ``NavSim``, behind SB3's ``VecEnv`` API with its same-step
-  reset), ``gradient_steps = replay_ratio * num_envs`` per vector step;
+  reset), ``replay_ratio * num_envs`` gradient steps per vector step (rounded; below one, one gradient step
+  every ``1 / (replay_ratio * num_envs)`` vector steps, SB3's ``train_freq``);
 * ``sac``: our SAC on one robot;
 * ``parallel``: PSAC with ``parallel`` on, ``bidirectional`` off;
 * ``psac``: PSAC, both on.
@@ -130,14 +131,24 @@ def _sb3_vec_env(cfg: TrainConfig):
     return NavSB3VecEnv()
 
 
+def sb3_schedule(replay_ratio: float, num_envs: int) -> tuple[int, int]:
+    """SB3's ``(train_freq, gradient_steps)``, counted in vector steps, nearest to ``replay_ratio`` updates per
+    env step over ``num_envs`` robots."""
+    per_vector_step = replay_ratio * num_envs
+    if per_vector_step >= 1.0:
+        return 1, round(per_vector_step)
+    return round(1.0 / per_vector_step), 1
+
+
 def run_sb3(cfg: TrainConfig, clock_args: tuple) -> tuple[list[dict], int]:
     from stable_baselines3 import SAC as SB3SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
     env = _sb3_vec_env(cfg)
+    train_freq, gradient_steps = sb3_schedule(cfg.replay_ratio, cfg.num_envs)
     model = SB3SAC("MlpPolicy", env, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
                    learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, tau=cfg.tau, gamma=cfg.gamma,
-                   train_freq=1, gradient_steps=max(1, round(cfg.replay_ratio * cfg.num_envs)),
+                   train_freq=train_freq, gradient_steps=gradient_steps,
                    n_steps=cfg.n_step, policy_kwargs={"net_arch": list(cfg.hidden)}, seed=cfg.seed, device="cpu")
     clock = _Clock(cfg, *clock_args, policy=lambda: lambda obs: model.predict(obs, deterministic=True)[0])
 

@@ -200,10 +200,13 @@ class PSAC:
             return
         self._start_collector()
         try:
-            while self.env_steps < until_steps and not should_stop():
+            while not should_stop():
                 self._receive()
+                if self.env_steps >= until_steps:
+                    break
                 self._allow(until_steps)
                 if self._updates_due() <= 0:
+                    # Below its allowance the collector is still stepping, so a step will come.
                     self._receive(WAIT_S)
                     continue
                 losses = self.sac.train(1)
