@@ -43,6 +43,16 @@ SECTIONS = [
                         "--set replay_ratio=0.03125`. Collection is a larger share of SB3's time here, but SB3 "
                         "gains more from the extra data than PSAC does:"),
     ("train_rr1_32_seed1.md", "The same with seed 1 (`--minutes 7 --set seed=1`):"),
+    ("train_rr1_128.md", "**At one update per 128 env steps**, PSAC's fastest replay ratio found so far (PSAC-only "
+                         "trials, seed 0: 1.5 min at 1/64 and 1.25 min at 1/128, both before the learner stopped "
+                         "waiting for a collector at its allowance, and 3.0 min at 1/256 after it), all four "
+                         "arms, seed 0 — "
+                         "`drlplan bench train --minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125` "
+                         "(evaluated every quarter minute). Here the collector process is busy, and SB3 "
+                         "trains once every four vector steps. Our SAC on one robot is bound by collecting "
+                         "alone:"),
+    ("train_rr1_128_seed1.md", "SB3 and PSAC with seed 1 (`--arms sb3 psac --set seed=1`, otherwise the same):"),
+    ("train_rr1_128_seed2.md", "And with seed 2 (`--set seed=2`):"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),

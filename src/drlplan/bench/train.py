@@ -186,7 +186,7 @@ def table(rows: list[dict], threads: int, cfg: TrainConfig) -> str:
               f"n-step {cfg.n_step})"), "",
              "| arm | minutes to 90% | success at the end (best) | env steps |", "|---|---:|---:|---:|"]
     for r in rows:
-        hit = f"{r['minutes_to_90']:.1f}" if r["minutes_to_90"] is not None else f"not within {r['cap_minutes']:g}"
+        hit = f"{r['minutes_to_90']:.2f}" if r["minutes_to_90"] is not None else f"not within {r['cap_minutes']:g}"
         end = "-" if r["final_success"] is None else f"{100 * r['final_success']:.1f}% ({100 * r['best_success']:.1f}%)"
         lines.append(f"| {names[r['arm']]} | {hit} | {end} | {r['env_steps']:,} |")
     return "\n".join(lines)
