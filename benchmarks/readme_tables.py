@@ -52,7 +52,9 @@ SECTIONS = [
                          "trains once every four vector steps. Our SAC on one robot is bound by collecting "
                          "alone:"),
     ("train_rr1_128_seed1.md", "SB3 and PSAC with seed 1 (`--arms sb3 psac --set seed=1`, otherwise the same):"),
-    ("train_rr1_128_seed2.md", "And with seed 2 (`--set seed=2`):"),
+    ("train_rr1_128_seed2.md", "With seed 2 (`--set seed=2`):"),
+    ("train_rr1_128_seed3.md", "With seed 3:"),
+    ("train_rr1_128_seed4.md", "And with seed 4:"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
