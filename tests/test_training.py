@@ -19,9 +19,12 @@ import yaml
 from drlplan.errors import InputError
 from drlplan.rl.checkpoint import load_checkpoint, save_checkpoint
 from drlplan.rl.config import SimConfig
+from drlplan.rl.evaluate import evaluate
+from drlplan.rl.policy_file import load_policy
 from drlplan.rl.psac import PSAC
 from drlplan.rl.train_cli import main as train_cli
 from drlplan.rl.train_config import TrainConfig
+from drlplan.rl.training import VALIDATION_SEED
 
 torch.set_num_threads(1)
 numba.set_num_threads(1)
@@ -222,12 +225,20 @@ def test_smoke_training_success_rises(tmp_path):
     run = tmp_path / "run"
     config = write_config(tmp_path, total_steps=30_000, eval_every=10_000)
     assert train_cli(["train", "--config", str(config), "--run-dir", str(run), "--no-progress"]) == 0
-    evals = [h["eval/success_rate"] for h in load_checkpoint(run / "checkpoint.pt")["history"]
-             if "eval/success_rate" in h]
+    state = load_checkpoint(run / "checkpoint.pt")
+    evals = [h for h in state["history"] if "eval/success_rate" in h]
     assert len(evals) == 3
-    assert evals[0] <= 0.2 and evals[-1] >= 0.6
-    for name in ("config.yaml", "run.json", "summary.json", "policy.npz", "training_curve.png"):
+    assert evals[0]["eval/success_rate"] <= 0.2 and evals[-1]["eval/success_rate"] >= 0.6
+    for name in ("config.yaml", "run.json", "summary.json", "policy.npz", "best_policy.npz", "training_curve.png"):
         assert (run / name).is_file()
+    # the best policy is the one of the best evaluation, and scores as that evaluation did on its episodes
+    top = max(evals, key=lambda h: (h["eval/success_rate"], -h["eval/collision_rate"]))
+    best = load_policy(run / "best_policy.npz")
+    assert state["best_eval"]["step"] == top["step"] == best.meta["info"]["env_steps"]
+    assert best.meta["info"]["eval"]["success_rate"] == top["eval/success_rate"]
+    again = evaluate(best, SimConfig.resolve(best.sim_config), best.meta["info"]["eval"]["episodes"],
+                     VALIDATION_SEED + best.meta["info"]["seed"])
+    assert again["success_rate"] == pytest.approx(top["eval/success_rate"], abs=0.02)
 
 
 @pytest.mark.parametrize(("replay_ratio", "num_envs", "schedule"),

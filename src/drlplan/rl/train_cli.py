@@ -35,6 +35,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"trained {summary['env_steps']:,} env steps ({summary['updates']:,} updates) in "
           f"{summary['wall_s'] / 60:.1f} min; run dir {summary['run_dir']}")
     print(format_summary(summary["final_eval"]))
+    best = summary["best_eval"]
+    print(f"best evaluation: success {100 * best['success_rate']:.1f}%, collision {100 * best['collision_rate']:.1f}% "
+          f"at {best['step']:,} env steps ({best['wall_s'] / 60:.1f} min): {summary['run_dir']}/best_policy.npz")
     return 0
 
 

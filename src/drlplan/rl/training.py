@@ -9,8 +9,14 @@ The run folder holds::
     tb/ or scalars.csv   scalars: charts/episodic_return, charts/success_rate, charts/SPS, charts/policy_lag,
                          losses/qf1_loss, losses/alpha, ..., eval/success_rate, ... (CSV without tensorboard)
     policy.npz           the final actor as a policy file (drlplan.rl.policy_file)
+    best_policy.npz      the actor at the best periodic evaluation (highest success, then fewest collisions)
     training_curve.png   evaluation and training success against env steps and wall-clock time
     summary.json         the final evaluation and timings
+
+The periodic evaluations run on validation episodes, those of evaluation seed ``VALIDATION_SEED`` plus the
+run's seed, far from the seeds one tests with (``drlplan eval --seed S``), so keeping the best policy does
+not peek at the test episodes. Off-policy training can get worse after its best point (the SB3 RL Zoo keeps
+a ``best_model`` for the same reason).
 
 ``resume=True`` continues from ``checkpoint.pt`` with the config saved in the folder, after any interruption
 (checkpoints are replaced atomically, so a ``kill -9`` leaves the previous one). The robots' episodes in
@@ -47,6 +53,8 @@ SUCCESS_WINDOW = 200
 #: Fields a resumed run may change (the rest would not match the checkpoint).
 RESUMABLE_FIELDS = ("total_steps", "max_minutes", "eval_every", "eval_episodes", "checkpoint_every", "log_every",
                     "save_buffer")
+#: Evaluation seed of the periodic (validation) evaluations, plus the run's seed.
+VALIDATION_SEED = 500_000_000
 #: Env seeds of a resumed run: seed + RESUME_SEED_STRIDE * (number of resumes).
 RESUME_SEED_STRIDE = 1_000_003
 
@@ -164,9 +172,10 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
                 env_seed=config.seed + RESUME_SEED_STRIDE * resumes, **config.sac_kwargs())
     history: list[dict] = []
     elapsed0 = 0.0
+    best: dict | None = None  # the best evaluation so far: step, wall_s, episodes, success and collision rates
     if state is not None:
         algo.load_state_dict(state)
-        history, elapsed0 = state["history"], state["elapsed_s"]
+        history, elapsed0, best = state["history"], state["elapsed_s"], state.get("best_eval")
     log = ScalarLog(run_dir)
     sim_cfg = config.sim_config()
     t0 = time.perf_counter()
@@ -183,15 +192,26 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
 
     def checkpoint() -> None:
         ck = algo.state_dict(include_buffer=config.save_buffer)
-        ck.update(history=history, elapsed_s=wall(), resumes=resumes, config=config.to_dict())
+        ck.update(history=history, elapsed_s=wall(), resumes=resumes, config=config.to_dict(), best_eval=best)
         save_checkpoint(ck, ckpt_path)
 
+    def write_policy(path: Path, evaluation: dict) -> None:
+        save_policy(algo.sac.actor, path, action_low=algo.sac.action_low, action_high=algo.sac.action_high,
+                    sim=sim_cfg.to_dict(), info={"env_steps": algo.env_steps, "updates": algo.sac.num_updates,
+                                                 "seed": config.seed, "wall_s": wall(), "eval": evaluation})
+
     def run_eval() -> dict:
-        result = evaluate(batch_policy(algo.sac.actor), sim_cfg, config.eval_episodes, config.seed)
+        nonlocal best
+        result = evaluate(batch_policy(algo.sac.actor), sim_cfg, config.eval_episodes, VALIDATION_SEED + config.seed)
         scalars = {f"eval/{k}": result[k] for k in ("success_rate", "collision_rate", "timeout_rate")}
         log.write(algo.env_steps, scalars)
         history.append({"step": algo.env_steps, "wall_s": wall(), **scalars})
         evals.append((algo.env_steps, result))
+        score = (result["success_rate"], -result["collision_rate"])
+        if best is None or score > (best["success_rate"], -best["collision_rate"]):
+            best = {"step": algo.env_steps, "wall_s": wall(),
+                    **{k: result[k] for k in ("episodes", "success_rate", "collision_rate")}}
+            write_policy(run_dir / "best_policy.npz", best)
         return result
 
     bar = _progress(progress, config.total_steps, algo.env_steps)
@@ -235,15 +255,12 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
         algo.close()
         bar.close()
         log.close()
-    save_policy(algo.sac.actor, run_dir / "policy.npz", action_low=algo.sac.action_low,
-                action_high=algo.sac.action_high, sim=sim_cfg.to_dict(),
-                info={"env_steps": algo.env_steps, "updates": algo.sac.num_updates, "seed": config.seed,
-                      "wall_s": wall(), "eval": {k: final[k] for k in ("episodes", "success_rate")}})
+    write_policy(run_dir / "policy.npz", {k: final[k] for k in ("episodes", "success_rate", "collision_rate")})
     save_curve(history, run_dir / "training_curve.png",
                f"{'PSAC' if config.parallel or config.bidirectional else 'SAC'}: {algo.env_steps:,} steps, "
                f"{wall() / 60:.1f} min")
     summary = {"run_dir": str(run_dir), "env_steps": algo.env_steps, "updates": algo.sac.num_updates,
-               "wall_s": wall(), "resumes": resumes, "final_eval": final,
+               "wall_s": wall(), "resumes": resumes, "final_eval": final, "best_eval": best,
                "minutes_to_90pct": next((h["wall_s"] / 60 for h in history
                                          if h.get("eval/success_rate", 0.0) >= 0.9), None)}
     write_json_atomic(summary, run_dir / "summary.json")
