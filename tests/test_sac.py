@@ -109,6 +109,29 @@ def test_predict_scales_to_the_action_bounds():
     assert model.predict(obs[0])[0] == pytest.approx([2.0 * mean])
 
 
+def test_actor_average_is_what_predict_uses_and_is_saved(tmp_path):
+    model = pendulum_model(actor_averaging=0.25)
+    plain = pendulum_model()
+    assert model.eval_actor is model.actor_average and plain.eval_actor is plain.actor
+    model.update(random_batch(model))
+    model.update(random_batch(model))
+    assert all(not p.requires_grad for p in model.actor_average.parameters())
+    assert any(not torch.equal(a, p) for a, p in zip(model.actor_average.parameters(), model.actor.parameters()))
+    mean = model.actor_average.act(torch.zeros(1, 3), deterministic=True).item()
+    assert model.predict(np.zeros(3, np.float32))[0] == pytest.approx([2.0 * mean])
+    loaded = SAC.load(model.save(tmp_path / "avg.pt"), gym.make("Pendulum-v1"))
+    for a, b in zip(loaded.actor_average.parameters(), model.actor_average.parameters()):
+        assert torch.equal(a, b)
+
+
+def test_actor_average_moves_by_its_rate():
+    model = pendulum_model(actor_averaging=0.25)
+    start = [p.detach().clone() for p in model.actor.parameters()]
+    model.update(random_batch(model))
+    for avg, s0, p in zip(model.actor_average.parameters(), start, model.actor.parameters()):
+        torch.testing.assert_close(avg, s0 + 0.25 * (p.detach() - s0))
+
+
 def test_learn_save_load_round_trip(tmp_path):
     model = pendulum_model()
     model.learn(60)

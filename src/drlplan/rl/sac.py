@@ -141,6 +141,10 @@ class SAC:
     ``env`` gives the spaces (and is what :meth:`learn` trains on); every hyperparameter is a keyword with
     the SB3/CleanRL default. ``replay_ratio`` is gradient updates per env step; ``ent_coef`` is ``"auto"``
     (learned, starting at ``init_alpha``) or a fixed number; ``target_entropy`` defaults to ``-|A|``.
+    ``actor_averaging > 0`` also keeps a Polyak average of the actor's weights (``theta_avg <- theta_avg +
+    actor_averaging * (theta - theta_avg)`` after every update), which smooths out the update-to-update
+    jitter of the policy; :attr:`eval_actor` (used by :meth:`predict`) is then that average, while collection
+    keeps using the current actor.
 
     On a CPU, call ``torch.set_flush_denormal(True)`` before training (``drlplan train`` does): denormal
     floats slow the arithmetic, by about an eighth of each step on Pendulum-v1.
@@ -150,7 +154,7 @@ class SAC:
                  learning_starts: int = 100, batch_size: int = 256, tau: float = 0.005, gamma: float = 0.99,
                  replay_ratio: float = 1.0, n_step: int = 1, hidden: Sequence[int] = (256, 256),
                  ent_coef: str | float = "auto", init_alpha: float = 1.0, target_entropy: float | None = None,
-                 seed: int | None = None):
+                 actor_averaging: float = 0.0, seed: int | None = None):
         obs_space, act_space = env_spaces(env)
         self.env = env
         self.obs_dim, self.act_dim = int(np.prod(obs_space.shape)), int(np.prod(act_space.shape))
@@ -158,7 +162,8 @@ class SAC:
         self.hparams = {"learning_rate": learning_rate, "buffer_size": buffer_size,
                         "learning_starts": learning_starts, "batch_size": batch_size, "tau": tau, "gamma": gamma,
                         "replay_ratio": replay_ratio, "n_step": n_step, "hidden": list(hidden),
-                        "ent_coef": ent_coef, "init_alpha": init_alpha, "target_entropy": target_entropy}
+                        "ent_coef": ent_coef, "init_alpha": init_alpha, "target_entropy": target_entropy,
+                        "actor_averaging": actor_averaging}
         self.learning_starts, self.batch_size, self.tau, self.gamma = learning_starts, batch_size, tau, gamma
         self.replay_ratio, self.n_step = replay_ratio, n_step
         self.seed = seed
@@ -170,11 +175,15 @@ class SAC:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
+        self.actor_averaging = float(actor_averaging)
+        self.actor_average = copy.deepcopy(self.actor).requires_grad_(False) if self.actor_averaging > 0 else None
+        self._actor_params = list(self.actor.parameters())
+        self._average_params = [] if self.actor_average is None else list(self.actor_average.parameters())
         self.autotune = ent_coef == "auto"
         self.target_entropy = -float(self.act_dim) if target_entropy is None else float(target_entropy)
         self.log_alpha = torch.tensor(math.log(init_alpha if self.autotune else float(ent_coef)),
                                       requires_grad=self.autotune)
-        groups = [{"params": list(self.actor.parameters())}, {"params": self._critic_params}]
+        groups = [{"params": self._actor_params}, {"params": self._critic_params}]
         if self.autotune:
             groups.append({"params": [self.log_alpha]})
         self.optimizer = torch.optim.Adam(groups, lr=learning_rate, fused=True)
@@ -223,6 +232,8 @@ class SAC:
         # Target networks: Polyak averaging, theta' <- theta' + tau * (theta - theta').
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.tau)
+            if self.actor_average is not None:
+                torch._foreach_lerp_(self._average_params, self._actor_params, self.actor_averaging)
         self.num_updates += 1
         losses = {"losses/qf1_loss": qf_losses[0].detach(), "losses/qf2_loss": qf_losses[1].detach(),
                   "losses/qf1_values": q[0].detach().mean(), "losses/actor_loss": pi_loss.detach(),
@@ -230,6 +241,11 @@ class SAC:
         if self.autotune:
             losses["losses/alpha_loss"] = a_loss.detach()
         return losses
+
+    @property
+    def eval_actor(self) -> Actor:
+        """The actor to evaluate and deploy: the weight average if ``actor_averaging`` is on, else the actor."""
+        return self.actor if self.actor_average is None else self.actor_average
 
     def train(self, gradient_steps: int) -> dict[str, torch.Tensor]:
         """``gradient_steps`` updates on batches sampled from the buffer; returns the last losses."""
@@ -276,7 +292,7 @@ class SAC:
         with torch.inference_mode():
             single = obs.ndim == 1
             obs = obs[None] if single else obs
-            a = self.actor.act(obs, deterministic)
+            a = self.eval_actor.act(obs, deterministic)
         a = self.action_low + (a.numpy() + 1.0) * 0.5 * (self.action_high - self.action_low)
         return (a[0] if single else a), None
 
@@ -290,6 +306,8 @@ class SAC:
                  "optimizer": self.optimizer.state_dict(),
                  "num_updates": self.num_updates, "num_timesteps": self.num_timesteps,
                  "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state()}
+        if self.actor_average is not None:
+            state["actor_average"] = self.actor_average.state_dict()
         if include_buffer:
             state["buffer"] = self.buffer.state_dict()
         return state
@@ -299,6 +317,8 @@ class SAC:
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.critic_target.load_state_dict(state["critic_target"])
+        if self.actor_average is not None:
+            self.actor_average.load_state_dict(state["actor_average"])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.optimizer.load_state_dict(state["optimizer"])

@@ -48,6 +48,7 @@ class TrainConfig:
     hidden: tuple[int, ...] = (256, 256)
     init_alpha: float = 1.0
     target_entropy: float | None = None  # None: -|A|
+    actor_averaging: float = 0.0  # > 0: evaluate and save a Polyak average of the actor (this rate per update)
     # --- evaluation, checkpoints, logs
     eval_every: int = 100_000  # env steps
     eval_episodes: int = 200
@@ -69,6 +70,9 @@ class TrainConfig:
             _number(name, getattr(self, name))
             if getattr(self, name) <= 0:
                 raise InputError(f"train config: {name} must be positive, got {getattr(self, name)}")
+        _number("actor_averaging", self.actor_averaging)
+        if not 0 <= self.actor_averaging < 1:
+            raise InputError(f"train config: actor_averaging must lie in [0, 1), got {self.actor_averaging}")
         _number("gamma", self.gamma)
         if not 0 < self.gamma <= 1:
             raise InputError(f"train config: gamma must lie in (0, 1], got {self.gamma}")
@@ -93,7 +97,7 @@ class TrainConfig:
     def sac_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :class:`~drlplan.rl.sac.SAC`."""
         names = ("learning_rate", "buffer_size", "learning_starts", "batch_size", "tau", "gamma", "replay_ratio",
-                 "n_step", "hidden", "init_alpha", "target_entropy")
+                 "n_step", "hidden", "init_alpha", "target_entropy", "actor_averaging")
         return {name: getattr(self, name) for name in names}
 
     def to_dict(self) -> dict[str, Any]:

@@ -196,13 +196,14 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
         save_checkpoint(ck, ckpt_path)
 
     def write_policy(path: Path, evaluation: dict) -> None:
-        save_policy(algo.sac.actor, path, action_low=algo.sac.action_low, action_high=algo.sac.action_high,
+        save_policy(algo.sac.eval_actor, path, action_low=algo.sac.action_low, action_high=algo.sac.action_high,
                     sim=sim_cfg.to_dict(), info={"env_steps": algo.env_steps, "updates": algo.sac.num_updates,
                                                  "seed": config.seed, "wall_s": wall(), "eval": evaluation})
 
     def run_eval() -> dict:
         nonlocal best
-        result = evaluate(batch_policy(algo.sac.actor), sim_cfg, config.eval_episodes, VALIDATION_SEED + config.seed)
+        result = evaluate(batch_policy(algo.sac.eval_actor), sim_cfg, config.eval_episodes,
+                          VALIDATION_SEED + config.seed)
         scalars = {f"eval/{k}": result[k] for k in ("success_rate", "collision_rate", "timeout_rate")}
         log.write(algo.env_steps, scalars)
         history.append({"step": algo.env_steps, "wall_s": wall(), **scalars})
