@@ -15,8 +15,9 @@ The run folder holds::
 
 The periodic evaluations run on validation episodes, those of evaluation seed ``VALIDATION_SEED`` plus the
 run's seed, far from the seeds one tests with (``drlplan eval --seed S``), so keeping the best policy does
-not peek at the test episodes. Off-policy training can get worse after its best point (the SB3 RL Zoo keeps
-a ``best_model`` for the same reason).
+not peek at the test episodes (off-policy training can get worse after its best point; SB3's
+``EvalCallback`` keeps a ``best_model`` likewise). With ``actor_averaging`` on, both policy files and the
+evaluations use the averaged actor (:attr:`drlplan.rl.sac.SAC.eval_actor`).
 
 ``resume=True`` continues from ``checkpoint.pt`` with the config saved in the folder, after any interruption
 (checkpoints are replaced atomically, so a ``kill -9`` leaves the previous one). The robots' episodes in
