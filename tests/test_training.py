@@ -22,6 +22,7 @@ from drlplan.rl.config import SimConfig
 from drlplan.rl.evaluate import evaluate
 from drlplan.rl.policy_file import load_policy
 from drlplan.rl.psac import PSAC
+from drlplan.rl.tasks import poses_have_room
 from drlplan.rl.train_cli import main as train_cli
 from drlplan.rl.train_config import TrainConfig
 from drlplan.rl.training import VALIDATION_SEED
@@ -111,6 +112,23 @@ def test_bidirectional_runs_each_drawn_task_in_reverse():
         if seen.all():
             break
     assert seen.all()
+
+
+def test_bidirectional_skips_a_reverse_that_would_start_without_a_way_out():
+    psac = PSAC(SimConfig(**SMALL, random_task_prob=1.0), num_envs=2, parallel=False, bidirectional=True,
+                seed=1, learning_starts=10_000, buffer_size=1000, hidden=(8,))
+    sim, rev = psac.env.sim, psac.reverser
+    _, x1, _, y1 = sim.maps.grid(int(sim.map_index[0])).extent
+    rev.goal[0] = (x1 + 1.0, y1 + 1.0, 0.0)  # robot 0's finished task ended off the map: no start there
+    sim.reset()  # both robots draw new tasks, as at an autoreset
+    drawn_start, drawn_goal, goal_1 = sim.start.copy(), sim.goal.copy(), rev.goal[1].copy()
+    rev.on_restart(np.array([0, 1]), sim.obs[[0, 1]].copy())
+    assert not rev.reversed[0] and rev.reversed[1]
+    np.testing.assert_array_equal(sim.start[0], drawn_start[0])  # robot 0 runs its new drawn task ...
+    np.testing.assert_array_equal(rev.goal[0], drawn_goal[0])  # ... and reverses that one next
+    np.testing.assert_allclose(sim.start[1, :2], goal_1[:2])  # robot 1 drives its finished task backwards
+    assert poses_have_room(sim.maps, sim.map_index[[1]], sim.start[[1]], sim.config.car, False).all()
+    assert not poses_have_room(sim.maps, [0], [(x1 + 1.0, y1 + 1.0, 0.0)], sim.config.car, False).any()
 
 
 def test_parallel_psac_learns_beside_a_collector_process_at_the_replay_ratio():

@@ -35,6 +35,7 @@ from drlplan.rl.buffers import NStepWindows
 from drlplan.rl.config import SimConfig
 from drlplan.rl.networks import Actor
 from drlplan.rl.sac import SAC, Collector
+from drlplan.rl.tasks import poses_have_room
 from drlplan.rl.vector_env import NavVectorEnv
 
 #: Seconds the learner waits for a step from the collector before it checks that the process is alive.
@@ -45,9 +46,11 @@ class TaskReverser:
     """Runs every drawn task of a :class:`NavVectorEnv` a second time from goal to start.
 
     A car's reverse task starts at the goal pose turned around (heading + pi: it leaves the goal driving
-    forward along the way it arrived), or at the goal pose itself where the turned footprint would collide
-    (a tight bay: it must back out), and its goal is the original start position. Robots alternate: a drawn
-    task, then its reverse, then the next draw. Use :meth:`on_restart` as the
+    forward along the way it arrived), or at the goal pose itself where the turned car could not drive away (a
+    tight bay: it backs out, or drives on), and its goal is the original start position. Either start must
+    pass the test random starts pass (:func:`~drlplan.rl.tasks.poses_have_room`); where neither does, the
+    reverse is skipped, as an episode from there would be a collision the car cannot avoid. Robots
+    alternate: a drawn task, then its reverse, then the next draw. Use :meth:`on_restart` as the
     :class:`~drlplan.rl.sac.Collector`'s hook.
     """
 
@@ -68,16 +71,22 @@ class TaskReverser:
         self.start[keep], self.goal[keep], self.map_index[keep] = sim.start[keep], sim.goal[keep], \
             sim.map_index[keep]
         if rev.size:
-            self.reversed[rev] = True
             start, goal = self.goal[rev].copy(), self.start[rev].copy()
             start[:, 2] += math.pi
             goal[:, 2] += math.pi
             start[:, 2] = np.angle(np.exp(1j * start[:, 2]))
             goal[:, 2] = np.angle(np.exp(1j * goal[:, 2]))
-            sim.place(rev, start, goal, self.map_index[rev])
-            blocked = rev[sim.collided[rev]]
-            if blocked.size:
-                sim.place(blocked, self.goal[blocked], goal[np.isin(rev, blocked)], self.map_index[blocked])
+            maps, car, reverse = self.map_index[rev], sim.config.car, sim.config.allow_reverse
+            room = poses_have_room(sim.maps, maps, start, car, reverse)
+            start[~room] = self.goal[rev[~room]]
+            room[~room] = poses_have_room(sim.maps, maps[~room], start[~room], car, reverse)
+            skip = rev[~room]  # they run their new drawn task, reversed after it
+            self.start[skip], self.goal[skip], self.map_index[skip] = sim.start[skip], sim.goal[skip], \
+                sim.map_index[skip]
+            rev = rev[room]
+            self.reversed[rev] = True
+            if rev.size:
+                sim.place(rev, start[room], goal[room], self.map_index[rev])
         return sim.obs[idx].copy()
 
 

@@ -108,6 +108,29 @@ def start_has_room(scenario: Scenario, allow_reverse: bool) -> bool:
                           np.empty((4, 2)), car.wheelbase, car.max_steer, allow_reverse, drive_away_length(car)))
 
 
+def poses_have_room(maps: MapStack, map_index, poses, vehicle: Vehicle, allow_reverse: bool) -> np.ndarray:
+    """For each pose ``(n, 3)`` on map ``map_index[k]`` of ``maps``: whether it is a start random draws could
+    give (the grown footprint clear of obstacles and the border, and room to drive away)."""
+    geom = spawn_geometry(vehicle)
+    poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 3))
+    return _poses_have_room(maps.kernel_args(), np.asarray(map_index, dtype=np.int64).reshape(-1), poses, geom,
+                            *spawn_circle(geom), vehicle.wheelbase, vehicle.max_steer, allow_reverse,
+                            drive_away_length(vehicle))
+
+
+@njit(cache=True)
+def _poses_have_room(maps, map_index, poses, geom, shift, radius, wheelbase, max_steer, reverse, length):
+    corners = np.empty((4, 2))
+    out = np.zeros(poses.shape[0], dtype=np.bool_)
+    for k in range(poses.shape[0]):
+        obst, dist, res, ox, oy, margin, _ = map_grid_nb(maps, map_index[k])
+        x, y, th = poses[k, 0], poses[k, 1], poses[k, 2]
+        out[k] = not _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners) and \
+            _has_room(poses[k], obst, dist, res, ox, oy, margin, geom, shift, radius, corners, wheelbase, max_steer,
+                      reverse, length)
+    return out
+
+
 def drive_away_length(vehicle: Vehicle) -> float:
     """How far a start must leave room to drive (m): a quarter turn at full lock."""
     return 0.5 * math.pi * vehicle.min_turning_radius
