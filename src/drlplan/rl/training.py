@@ -108,8 +108,9 @@ def batch_policy(actor) -> Any:
     return act
 
 
-def save_curve(history: list[dict], path: Path, title: str) -> Path:
-    """Evaluation success (and training success) against env steps, with wall-clock minutes on top."""
+def save_curve(history: list[dict], path: Path, title: str, best: dict | None = None) -> Path:
+    """Evaluation success (and training success) against env steps; the last evaluation is labelled with its
+    wall-clock minute and ``best`` (the kept evaluation: ``step``, ``success_rate``, ``wall_s``) is starred."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,13 +124,16 @@ def save_curve(history: list[dict], path: Path, title: str) -> Path:
                 label="training episodes (last 200)")
     if evals:
         ax.plot([h["step"] for h in evals], [100 * h["eval/success_rate"] for h in evals], "o-", color="C0",
-                label="evaluation (held-out seeds)")
-        for h in evals[-1:]:
-            ax.annotate(f"{100 * h['eval/success_rate']:.1f}% at {h['wall_s'] / 60:.1f} min",
-                        (h["step"], 100 * h["eval/success_rate"]), textcoords="offset points", xytext=(-60, 8))
+                label="evaluation (validation episodes)")
+        last = evals[-1]
+        ax.annotate(f"last: {100 * last['eval/success_rate']:.1f}% at {last['wall_s'] / 60:.1f} min",
+                    (last["step"], 100 * last["eval/success_rate"]), textcoords="offset points", xytext=(-110, -28))
+    if best is not None:
+        ax.plot([best["step"]], [100 * best["success_rate"]], "*", color="C3", markersize=14,
+                label=f"kept (best_policy.npz): {100 * best['success_rate']:.1f}% at {best['wall_s'] / 60:.1f} min")
     ax.set_xlabel("env steps")
     ax.set_ylabel("success rate (%)")
-    ax.set_ylim(0, 100)
+    ax.set_ylim(0, 103)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
     ax.set_title(title)
@@ -260,7 +264,7 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
     write_policy(run_dir / "policy.npz", {k: final[k] for k in ("episodes", "success_rate", "collision_rate")})
     save_curve(history, run_dir / "training_curve.png",
                f"{'PSAC' if config.parallel or config.bidirectional else 'SAC'}: {algo.env_steps:,} steps, "
-               f"{wall() / 60:.1f} min")
+               f"{wall() / 60:.1f} min", best)
     summary = {"run_dir": str(run_dir), "env_steps": algo.env_steps, "updates": algo.sac.num_updates,
                "wall_s": wall(), "resumes": resumes, "final_eval": final, "best_eval": best,
                "minutes_to_90pct": next((h["wall_s"] / 60 for h in history
