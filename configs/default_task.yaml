@@ -1,8 +1,8 @@
 # PSAC on the default navigation task: a forward-only car (it always drives, at 0.3 to 1 m/s) crossing
 # cluttered fields of random boxes (easy difficulty: 8 % of the field covered; a pool of 200 maps; half the
 # tasks random start/goal pairs at least 4 m apart), a 72-beam lidar read out to 4 m, the paper's reward
-# (eq. 4). Used to train the shipped policy:
-#   drlplan train --config configs/default_task.yaml --run-dir runs/default_task
+# (eq. 4). Used to train the shipped policy (its best_policy.npz; see src/drlplan/data/policies/README.md):
+#   drlplan train --config configs/default_task.yaml --run-dir runs/rev40 --set max_minutes=40 --set eval_episodes=500
 total_steps: 3000000
 max_minutes: 20
 seed: 0
