@@ -50,7 +50,8 @@ SECTIONS = [
                          "`drlplan bench train --minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125` "
                          "(evaluated every quarter minute). Here the collector process is busy, and SB3 "
                          "trains once every four vector steps. Our SAC on one robot is bound by collecting "
-                         "alone:"),
+                         "alone. These five runs are from after PSAC's reverse tasks were held to starts "
+                         "with room to drive away; the tables at 0.1 and 1/32 above are from before:"),
     ("train_rr1_128_seed1.md", "SB3 and PSAC with seed 1 (`--arms sb3 psac --set seed=1`, otherwise the same):"),
     ("train_rr1_128_seed2.md", "With seed 2 (`--set seed=2`):"),
     ("train_rr1_128_seed3.md", "With seed 3:"),
