@@ -12,7 +12,7 @@ import torch
 
 from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
-from drlplan.rl.evaluate import evaluate, straight_blocked, wilson_interval
+from drlplan.rl.evaluate import evaluate, own_tasks, straight_blocked, wilson_interval
 from drlplan.rl.networks import Actor
 from drlplan.rl.policy_file import load_default_policy, load_policy, save_policy
 from drlplan.rl.sim import NavSim, throttle_for
@@ -54,6 +54,24 @@ def test_outcomes_by_construction():
     s = evaluate(lambda obs: np.tile([throttle_for(cfg, 0.0), 0.0], (len(obs), 1)), cfg, episodes=20)
     assert (s["episodes"], s["timeout_rate"], s["success_ci95"][0]) == (20, 1.0, 0.0)
     assert s["mean_path_length"] is None and s["straight_blocked_rate"] == 0.0
+
+
+def test_episodes_on_own_and_random_tasks_are_told_apart():
+    sim = NavSim(200, SimConfig(**SMALL, random_task_prob=0.5))
+    sim.seed(list(range(200)))
+    sim.reset()
+    scenario_task = np.array([np.allclose(sim.start[i], sim.maps.scenarios[m].start)
+                              and np.allclose(sim.goal[i], sim.maps.scenarios[m].goal)
+                              for i, m in enumerate(sim.map_index)])
+    assert 0.3 < scenario_task.mean() < 0.7
+    assert own_tasks(sim).tolist() == scenario_task.tolist()
+    # every episode succeeds at once: both kinds report success 1, and a pool of own tasks has no random ones
+    cfg = SimConfig(**SMALL, goal_radius=100.0, random_task_prob=0.5)
+    s = evaluate(lambda obs: np.tile([throttle_for(cfg, 0.0), 0.0], (len(obs), 1)), cfg, episodes=40)
+    assert s["success_rate_own_task"] == s["success_rate_random_task"] == 1.0 and 0 < s["own_task_rate"] < 1
+    cfg = SimConfig(**SMALL, random_task_prob=0.0)
+    s = evaluate(lambda obs: np.tile([throttle_for(cfg, 0.0), 0.0], (len(obs), 1)), cfg, episodes=20)
+    assert s["own_task_rate"] == 1.0 and s["success_rate_random_task"] is None
 
 
 def test_same_seed_same_result_and_rates_add_up():

@@ -9,7 +9,8 @@ Reported: success, collision and timeout rates, each with a Wilson score 95% int
 episodes, the mean path length (metres driven by the rear axle) and mean time to goal (seconds); and how
 often the straight segment from start to goal crosses an obstacle cell (``straight_blocked_rate``) - a
 measure of how far the task distribution is from "drive straight at the goal" - with the success rates of
-blocked and clear episodes and of each scenario kind.
+blocked and clear episodes and of each scenario kind; and the success and collision rates of the episodes on
+a scenario's own task and of those on a random start/goal pair (``own_task_rate``: the share of the first).
 """
 
 from __future__ import annotations
@@ -58,6 +59,13 @@ def straight_blocked(sim: NavSim, idx: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
+def own_tasks(sim: NavSim) -> np.ndarray:
+    """Which robots drive their scenario's own task (start and goal as the scenario gives them) rather than a
+    random start/goal pair drawn on its map."""
+    tasks = sim.maps.tasks[sim.map_index]
+    return np.all(sim.start == tasks[:, :3], axis=1) & np.all(sim.goal == tasks[:, 3:], axis=1)
+
+
 def evaluate(policy: BatchPolicy, config: SimConfig | None = None, episodes: int = 1000,
              seed: int = 0) -> dict:
     """Run ``episodes`` held-out episodes (see the module docstring) with ``policy`` mapping a batch of
@@ -71,6 +79,7 @@ def evaluate(policy: BatchPolicy, config: SimConfig | None = None, episodes: int
     sim.seed([EVAL_SEED_BASE + seed + k for k in range(episodes)])
     obs = sim.reset().copy()
     blocked = straight_blocked(sim)
+    own_task = own_tasks(sim)
     kinds = np.array([sim.maps.scenarios[m].name for m in sim.map_index])
     active = np.ones(episodes, dtype=bool)
     outcome = np.zeros(episodes, dtype=np.int8)  # 0 timeout, 1 goal, 2 collision
@@ -99,6 +108,10 @@ def evaluate(policy: BatchPolicy, config: SimConfig | None = None, episodes: int
                "success_rate_blocked": float(goal[blocked].mean()) if blocked.any() else None,
                "success_rate_clear": float(goal[~blocked].mean()) if (~blocked).any() else None,
                "success_rate_by_scenario": {k: float(goal[kinds == k].mean()) for k in sorted(set(kinds))},
+               "own_task_rate": float(own_task.mean()),
+               **{f"{name}_rate_{task}_task": float((outcome[which] == code).mean()) if which.any() else None
+                  for task, which in (("own", own_task), ("random", ~own_task))
+                  for name, code in (("success", 1), ("collision", 2))},
                "difficulty": config.difficulty, "tasks": list(config.tasks), "map_seed": config.map_seed}
     return summary
 
@@ -113,4 +126,10 @@ def format_summary(s: dict) -> str:
         lines.append(f"successful episodes: mean path length {s['mean_path_length']:.2f} m, "
                      f"mean time to goal {s['mean_time_to_goal']:.1f} s")
     lines.append(f"straight start-goal segment blocked in {100 * s['straight_blocked_rate']:.1f}% of episodes")
+    parts = [f"{label}: success {100 * s[f'success_rate_{task}_task']:.1f}%, "
+             f"collision {100 * s[f'collision_rate_{task}_task']:.1f}%"
+             for task, label in (("own", f"scenarios' own tasks ({100 * s['own_task_rate']:.1f}% of episodes)"),
+                                 ("random", "random start/goal pairs"))
+             if s[f"success_rate_{task}_task"] is not None]
+    lines.append("; ".join(parts))
     return "\n".join(lines)
