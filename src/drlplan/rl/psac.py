@@ -68,8 +68,7 @@ class TaskReverser:
         rev = idx[~self.reversed[idx]]
         keep = idx[self.reversed[idx]]
         self.reversed[keep] = False
-        self.start[keep], self.goal[keep], self.map_index[keep] = sim.start[keep], sim.goal[keep], \
-            sim.map_index[keep]
+        self._remember_drawn(keep)
         if rev.size:
             start, goal = self.goal[rev].copy(), self.start[rev].copy()
             start[:, 2] += math.pi
@@ -80,14 +79,17 @@ class TaskReverser:
             room = poses_have_room(sim.maps, maps, start, car, reverse)
             start[~room] = self.goal[rev[~room]]
             room[~room] = poses_have_room(sim.maps, maps[~room], start[~room], car, reverse)
-            skip = rev[~room]  # they run their new drawn task, reversed after it
-            self.start[skip], self.goal[skip], self.map_index[skip] = sim.start[skip], sim.goal[skip], \
-                sim.map_index[skip]
+            self._remember_drawn(rev[~room])  # skipped: they run their new drawn task, reversed after it
             rev = rev[room]
             self.reversed[rev] = True
             if rev.size:
                 sim.place(rev, start[room], goal[room], self.map_index[rev])
         return sim.obs[idx].copy()
+
+    def _remember_drawn(self, idx: np.ndarray) -> None:
+        """Store the tasks robots ``idx`` just drew, to be reversed after them."""
+        self.start[idx], self.goal[idx], self.map_index[idx] = self.sim.start[idx], self.sim.goal[idx], \
+            self.sim.map_index[idx]
 
 
 class _RowSink:
