@@ -12,7 +12,8 @@ from drlplan.errors import InputError
 from drlplan.rl.config import SimConfig
 from drlplan.rl.sim import PARALLEL_MIN_ROBOTS, NavSim, throttle_for
 from drlplan.vehicle import bicycle_arc_nb
-from drlplan.rl.tasks import SuccessCurriculum, _spawn_hits, scenario_pool, spawn_circle, spawn_geometry, start_has_room
+from drlplan.rl.tasks import (SuccessCurriculum, _spawn_hits, grid_args, scenario_pool, spawn_geometry, start_has_room,
+                              start_rules)
 from drlplan.vehicle import bicycle_derivative, bicycle_step, get_vehicle
 from drlplan.world.collision import _rect_hits_cells, exact_collides_cells
 from drlplan.world.grid import OccupancyGrid
@@ -238,18 +239,16 @@ def test_random_starts_leave_a_forward_only_car_room_to_drive_away():
 
 def test_spawn_test_with_its_circle_shortcut_decides_as_the_exact_cell_test():
     geom = spawn_geometry(CAR)
-    shift, radius = spawn_circle(geom)
+    rules = start_rules(CAR, allow_reverse=True)
     rng = np.random.default_rng(0)
     corners = np.empty((4, 2))
     hits = cleared = 0
     for scenario in scenario_pool(SimConfig().tasks, "hard", CAR, 3, 0, allow_reverse=True):
-        grid, field = scenario.grid, scenario.grid.distance_field
+        grid = scenario.grid
         xmin, xmax, ymin, ymax = grid.extent
         for x, y, th in zip(rng.uniform(xmin, xmax, 3000), rng.uniform(ymin, ymax, 3000), rng.uniform(-4, 4, 3000)):
-            args = (x, y, th, grid.obstacles)
-            exact = _rect_hits_cells(*args, grid.resolution, *grid.origin[:2], geom, corners)
-            assert _spawn_hits(*args, field.distance, grid.resolution, *grid.origin[:2], field.margin, geom, shift,
-                               radius, corners) == exact
+            exact = _rect_hits_cells(x, y, th, grid.obstacles, grid.resolution, *grid.origin[:2], geom, corners)
+            assert _spawn_hits(x, y, th, grid_args(grid), rules, corners) == exact
             hits += exact
             cleared += not exact
     assert hits > 1000 and cleared > 1000  # both outcomes, near obstacles and the border as well as far away

@@ -100,40 +100,51 @@ def scenario_pool(tasks: tuple[str, ...], difficulty: str, vehicle: Vehicle, siz
 def start_has_room(scenario: Scenario, allow_reverse: bool) -> bool:
     """Whether the car can drive away from the scenario's start (the rule random starts follow, see the
     module docstring)."""
-    car, grid = scenario.vehicle, scenario.grid
-    geom = spawn_geometry(car)
-    field = grid.distance_field
-    return bool(_has_room(np.asarray(scenario.start, dtype=np.float64), grid.obstacles, field.distance,
-                          grid.resolution, grid.origin[0], grid.origin[1], field.margin, geom, *spawn_circle(geom),
-                          np.empty((4, 2)), car.wheelbase, car.max_steer, allow_reverse, drive_away_length(car)))
+    return bool(_has_room(np.asarray(scenario.start, dtype=np.float64), grid_args(scenario.grid),
+                          start_rules(scenario.vehicle, allow_reverse), np.empty((4, 2))))
 
 
 def poses_have_room(maps: MapStack, map_index, poses, vehicle: Vehicle, allow_reverse: bool) -> np.ndarray:
     """For each pose ``(n, 3)`` on map ``map_index[k]`` of ``maps``: whether it is a start random draws could
     give (the grown footprint clear of obstacles and the border, and room to drive away)."""
-    geom = spawn_geometry(vehicle)
     poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 3))
-    return _poses_have_room(maps.kernel_args(), np.asarray(map_index, dtype=np.int64).reshape(-1), poses, geom,
-                            *spawn_circle(geom), vehicle.wheelbase, vehicle.max_steer, allow_reverse,
-                            drive_away_length(vehicle))
+    return _poses_have_room(maps.kernel_args(), np.asarray(map_index, dtype=np.int64).reshape(-1), poses,
+                            start_rules(vehicle, allow_reverse))
 
 
 @njit(cache=True)
-def _poses_have_room(maps, map_index, poses, geom, shift, radius, wheelbase, max_steer, reverse, length):
+def _poses_have_room(maps, map_index, poses, rules):
     corners = np.empty((4, 2))
     out = np.zeros(poses.shape[0], dtype=np.bool_)
     for k in range(poses.shape[0]):
-        obst, dist, res, ox, oy, margin, _ = map_grid_nb(maps, map_index[k])
-        x, y, th = poses[k, 0], poses[k, 1], poses[k, 2]
-        out[k] = not _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners) and \
-            _has_room(poses[k], obst, dist, res, ox, oy, margin, geom, shift, radius, corners, wheelbase, max_steer,
-                      reverse, length)
+        grid = map_grid_nb(maps, map_index[k])
+        out[k] = not _spawn_hits(poses[k, 0], poses[k, 1], poses[k, 2], grid, rules, corners) and \
+            _has_room(poses[k], grid, rules, corners)
     return out
 
 
 def drive_away_length(vehicle: Vehicle) -> float:
     """How far a start must leave room to drive (m): a quarter turn at full lock."""
     return 0.5 * math.pi * vehicle.min_turning_radius
+
+
+def start_rules(vehicle: Vehicle, allow_reverse: bool) -> tuple[np.ndarray, np.ndarray]:
+    """What the start tests of the kernels take: the car's footprint grown by the scenarios' safety margin
+    (:func:`spawn_geometry`), and ``(shift, radius, wheelbase, max_steer, reverse, length)``: the circle
+    around that footprint (:func:`spawn_circle`), the car's steering, whether it may reverse (1.0 or 0.0)
+    and how far a start must leave room to drive (:func:`drive_away_length`)."""
+    geom = spawn_geometry(vehicle)
+    shift, radius = spawn_circle(geom)
+    return geom, np.array([shift, radius, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse),
+                           drive_away_length(vehicle)])
+
+
+def grid_args(grid: OccupancyGrid) -> tuple:
+    """A grid as the start tests of the kernels take it: the tuple :func:`map_grid_nb` gives for a map of a
+    :class:`MapStack`."""
+    field = grid.distance_field
+    return (grid.obstacles, field.distance, float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
+            float(field.margin), np.asarray(grid.extent, dtype=np.float64))
 
 
 class MapStack:
@@ -217,21 +228,26 @@ def map_field_nb(maps, m):
 
 
 @njit(cache=True)
-def _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners):
-    """True if the grown footprint ``geom`` at ``(x, y, th)`` touches an obstacle cell or the border. One
-    distance lookup clears the circle around the footprint (centre ``shift`` ahead, ``radius``) far from both;
-    the exact cell test decides the rest."""
-    scalars = (res, ox, oy, margin, 0.0, False)
-    if circle_clear_nb(x + shift * math.cos(th), y + shift * math.sin(th), radius, dist, scalars):
+def _spawn_hits(x, y, th, grid, rules, corners):
+    """True if the grown footprint of :func:`start_rules` at ``(x, y, th)`` touches an obstacle cell or the
+    border of ``grid`` (a :func:`map_grid_nb` tuple). One distance lookup clears the circle around the
+    footprint far from both; the exact cell test decides the rest."""
+    obst, dist, res, ox, oy, margin, _ = grid
+    geom, params = rules
+    shift, radius = params[0], params[1]
+    if circle_clear_nb(x + shift * math.cos(th), y + shift * math.sin(th), radius, dist,
+                       (res, ox, oy, margin, 0.0, False)):
         return False
     return _rect_hits_cells(x, y, th, obst, res, ox, oy, geom, corners)
 
 
 @njit(cache=True)
-def _has_room(pose, obst, dist, res, ox, oy, margin, geom, shift, radius, corners, wheelbase, max_steer, reverse,
-              length):
+def _has_room(pose, grid, rules, corners):
     """True if one of the car's extreme arcs (full lock left or right, or straight; forward, and backward
-    when it may reverse) stays clear for ``length`` metres from ``pose``."""
+    when it may reverse) stays clear from ``pose`` for the drive-away length of :func:`start_rules`."""
+    _, _, res, _, _, _, _ = grid
+    params = rules[1]
+    wheelbase, max_steer, reverse, length = params[2], params[3], params[4] > 0.0, params[5]
     steps = max(1, int(math.ceil(length / res)))
     ds = length / steps
     for direction in (1.0, -1.0):
@@ -242,7 +258,7 @@ def _has_room(pose, obst, dist, res, ox, oy, margin, geom, shift, radius, corner
             free = True
             for _ in range(steps):
                 x, y, th = bicycle_arc_nb(x, y, th, direction * ds, steer, 1.0, wheelbase)
-                if _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, geom, shift, radius, corners):
+                if _spawn_hits(x, y, th, grid, rules, corners):
                     free = False
                     break
             if free:
@@ -251,9 +267,11 @@ def _has_room(pose, obst, dist, res, ox, oy, margin, geom, shift, radius, corner
 
 
 @njit(cache=True)
-def _random_pose(key, episode, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift, radius,
-                 corners, out):
-    """Draw a pose uniform over the map; returns its free-region label (0: rejected)."""
+def _random_pose(key, episode, draw, grid, labels, rules, corners, out):
+    """Draw a pose uniform over the map ``grid`` (a :func:`map_grid_nb` tuple) whose grown footprint is clear;
+    returns its free-region label (0: rejected)."""
+    obst, _, res, ox, oy, _, _ = grid
+    centre_shift = rules[1][0]
     h, w = obst.shape
     x = ox + w * res * counter_uniform(key, STREAM_TASK, episode, 3 * draw)
     y = oy + h * res * counter_uniform(key, STREAM_TASK, episode, 3 * draw + 1)
@@ -262,7 +280,7 @@ def _random_pose(key, episode, draw, obst, dist, labels, res, ox, oy, margin, sp
     cr = int(math.floor((y + centre_shift * math.sin(th) - oy) / res))
     if cc < 0 or cr < 0 or cc >= w or cr >= h or labels[cr, cc] == 0:
         return 0
-    if _spawn_hits(x, y, th, obst, dist, res, ox, oy, margin, spawn_geom, centre_shift, radius, corners):
+    if _spawn_hits(x, y, th, grid, rules, corners):
         return 0
     out[0], out[1], out[2] = x, y, th
     return labels[cr, cc]
@@ -270,13 +288,11 @@ def _random_pose(key, episode, draw, obst, dist, labels, res, ox, oy, margin, sp
 
 def task_args(active: np.ndarray, random_prob: float, min_distance: float, vehicle: Vehicle,
               stack: MapStack, allow_reverse: bool = True) -> tuple:
-    """The arrays :func:`draw_task_nb` takes: the maps to draw from, the draw settings, the car's grown
-    footprint and the scenarios' own tasks."""
-    geom = spawn_geometry(vehicle)
-    shift, radius = spawn_circle(geom)
-    settings = [random_prob, min_distance, shift, vehicle.wheelbase, vehicle.max_steer, float(allow_reverse),
-                drive_away_length(vehicle), radius]
-    return (np.asarray(active, dtype=np.int64), np.array(settings), geom, stack.tasks)
+    """What :func:`draw_task_nb` takes: the maps to draw from, ``(random_prob, min_distance)``, the two
+    arrays of :func:`start_rules` and the scenarios' own tasks (flat: numba's parallel kernels take no tuple
+    nested in a tuple)."""
+    return (np.asarray(active, dtype=np.int64), np.array([random_prob, min_distance]),
+            *start_rules(vehicle, allow_reverse), stack.tasks)
 
 
 @njit(cache=True)
@@ -285,9 +301,9 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
 
     ``tasks`` is a :func:`task_args` tuple; ``corners`` a ``(4, 2)`` scratch array.
     """
-    active, settings, spawn_geom, own = tasks
-    random_prob, min_distance, centre_shift = settings[0], settings[1], settings[2]
-    wheelbase, max_steer, reverse, room, radius = settings[3], settings[4], settings[5] > 0.0, settings[6], settings[7]
+    active, settings, geom, params, own = tasks
+    rules = (geom, params)
+    random_prob, min_distance = settings[0], settings[1]
     key, ep = keys[i], episodes[i]
     m = active[min(int(counter_uniform(key, STREAM_TASK, ep, 0) * active.shape[0]), active.shape[0] - 1)]
     out_map[i] = m
@@ -295,25 +311,22 @@ def draw_task_nb(i, keys, episodes, tasks, maps, out_map, out_start, out_goal, c
     out_goal[i, :] = own[m, 3:]
     if counter_uniform(key, STREAM_TASK, ep, 1) >= random_prob:
         return
-    obst, dist, res, ox, oy, margin, _ = map_grid_nb(maps, m)
+    grid = map_grid_nb(maps, m)
     labels = map_labels_nb(maps, m)
     start = np.empty(3)
     goal = np.empty(3)
     label = 0
     draw = 1  # draw indices 3 * draw .. 3 * draw + 2; draw 0 holds the two draws above
     for _ in range(MAX_POSE_DRAWS):
-        label = _random_pose(key, ep, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift,
-                             radius, corners, start)
+        label = _random_pose(key, ep, draw, grid, labels, rules, corners, start)
         draw += 1
-        if label != 0 and _has_room(start, obst, dist, res, ox, oy, margin, spawn_geom, centre_shift, radius, corners,
-                                    wheelbase, max_steer, reverse, room):
+        if label != 0 and _has_room(start, grid, rules, corners):
             break
         label = 0
     if label == 0:
         return
     for _ in range(MAX_POSE_DRAWS):
-        got = _random_pose(key, ep, draw, obst, dist, labels, res, ox, oy, margin, spawn_geom, centre_shift, radius,
-                           corners, goal)
+        got = _random_pose(key, ep, draw, grid, labels, rules, corners, goal)
         draw += 1
         if got == label and math.hypot(goal[0] - start[0], goal[1] - start[1]) >= min_distance:
             out_start[i, :] = start
