@@ -156,6 +156,40 @@ def test_parallel_psac_learns_beside_a_collector_process_at_the_replay_ratio():
     assert algo._process is None and process.exitcode == 0
 
 
+def test_parallel_psac_keeps_the_replay_ratio_in_one_long_run():
+    # One run() toward a far target, started on an empty buffer: the collector, much faster than this
+    # learner (an update per env step of 16 robots, on 256x256 critics), must still wait for it.
+    kwargs = {"num_envs": 16, "parallel": True, "bidirectional": False, "policy_sync_every": 5, "seed": 0,
+              "hidden": (256, 256), "batch_size": 256, "learning_starts": 300, "buffer_size": 5000,
+              "replay_ratio": 1.0}
+    with PSAC(SimConfig(**SMALL), **kwargs) as algo:
+        algo.run(10**9, should_stop=lambda: algo.sac.num_updates >= 300)
+        steps, updates = algo.env_steps, algo.sac.num_updates
+    # The collector runs at most policy_sync_every + 1 updates ahead, and one vector step beyond that.
+    assert steps - 300 - updates <= 5 + 1 + 16
+
+
+def test_parallel_psac_steps_and_weights_larger_than_the_pipe_do_not_deadlock():
+    # A step of 128 robots with 360 beams (about 370 kB) fills the pipe toward the learner, and the actor's
+    # weights (about 1.8 MB) would fill the one toward the collector: the two processes, each blocked in a
+    # send, would wait for each other for ever. Run in a subprocess, so that a hang fails by its timeout.
+    code = """
+from drlplan.rl.config import SimConfig
+from drlplan.rl.psac import PSAC
+config = SimConfig(tasks=["open"], difficulty="easy", map_pool_size=2, max_steps=50, beams=360)
+kwargs = {"num_envs": 128, "parallel": True, "bidirectional": False, "policy_sync_every": 1, "seed": 0,
+          "hidden": (512, 512), "batch_size": 32, "learning_starts": 256, "buffer_size": 20000,
+          "replay_ratio": 1 / 8}
+with PSAC(config, **kwargs) as algo:
+    algo.run(10**9, should_stop=lambda: algo.sac.num_updates >= 200)
+    print(algo.env_steps, algo.sac.num_updates)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    steps, updates = (int(v) for v in done.stdout.split())
+    assert updates >= 200 and steps - 256 - 8 * updates <= 8 * 2 + 128
+
+
 def test_parallel_psac_never_waits_for_a_collector_at_its_allowance():
     # At a replay ratio far below one update per batch step the learner is often idle; it must then wait
     # only while the collector may still send, never for a collector that has stopped at its allowance.

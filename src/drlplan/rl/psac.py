@@ -2,14 +2,18 @@
 
 * ``parallel``: a collector process steps all robots of a :class:`~drlplan.rl.vector_env.NavVectorEnv` as one
   batch with its own copy of the actor and streams the finished n-step transitions back through a pipe, while
-  the learner (the calling process) stores them and trains. The learner sends its actor weights every
-  ``policy_sync_every`` updates, so the policy lag of collected data, counted in learner updates, stays about
-  that number at most; it is logged as ``charts/policy_lag`` (measured when the learner receives a step). The
-  two sides keep the configured replay ratio: the learner waits when it is ahead of ``replay_ratio *
-  env_steps``, the collector when it is more than ``policy_sync_every`` updates ahead. Off, the same loop runs
-  collection and learning in turn in one thread.
+  the learner (the calling process) stores them and trains. Every ``policy_sync_every`` updates the learner
+  publishes its actor weights in shared memory and tells the collector, so the policy lag of collected data,
+  counted in learner updates, stays about that number at most; it is logged as ``charts/policy_lag``
+  (measured when the learner receives a step). The two sides keep the configured replay ratio from the
+  first step: the learner waits when it is ahead of ``replay_ratio * env_steps``, the collector when it is
+  more than ``policy_sync_every`` updates ahead. Off, the same loop runs collection and learning in turn in
+  one thread.
 * ``bidirectional``: every task the simulator draws (map, start, goal) is also driven in reverse by the same
   robot in its next episode (:class:`TaskReverser`).
+
+Only short messages travel toward the collector: a weights message as large as the pipe's buffer could
+block the learner while the collector is itself blocked sending a step, and neither would ever read.
 
 The collector is a process, not a thread, because two Python threads that both run many small torch and
 numpy calls hand the interpreter lock back and forth at every call: measured on two cores, a collector thread
@@ -20,6 +24,7 @@ in parallel needs the usual ``if __name__ == "__main__":`` guard) and stopped by
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing
 import traceback
@@ -103,14 +108,15 @@ class _RowSink:
         self.rows = self.windows.add(*step)
 
 
-def _collector_main(conn: Connection, sim_config: SimConfig, num_envs: int, seed: int, bidirectional: bool,
-                    actor_sizes: tuple, windows_args: dict, learning_starts: int, env_steps: int,
-                    numba_threads: int) -> None:
+def _collector_main(conn: Connection, weights, sim_config: SimConfig, num_envs: int, seed: int,
+                    bidirectional: bool, actor_sizes: tuple, windows_args: dict, learning_starts: int,
+                    env_steps: int, numba_threads: int) -> None:
     """The collector process: step the robots while the learner allows, send each step's transitions.
 
-    Messages in: ``("weights", state_dict, version)``, ``("allow", env_steps)`` (collect while below it),
-    ``("stop", None, None)``. Out: ``("step", rows, finished episodes, env steps, weights version)``, or
-    ``("error", traceback, ...)``. It ends when told to or when the learner's end of the pipe closes.
+    Messages in: ``("weights", None, version)`` (new actor weights in the shared array ``weights``, read under
+    its lock), ``("allow", env_steps, None)`` (collect while below it), ``("stop", None, None)``. Out:
+    ``("step", rows, finished episodes, env steps, weights version)``, or ``("error", traceback, ...)``. It
+    ends when told to or when the learner's end of the pipe closes.
     """
     try:
         torch.set_num_threads(1)
@@ -128,7 +134,9 @@ def _collector_main(conn: Connection, sim_config: SimConfig, num_envs: int, seed
                 if kind == "stop":
                     return
                 if kind == "weights":
-                    actor.load_state_dict({k: torch.from_numpy(v) for k, v in value.items()})
+                    with weights.get_lock():
+                        flat = torch.from_numpy(np.frombuffer(weights.get_obj(), dtype=np.float32).copy())
+                    torch.nn.utils.vector_to_parameters(flat, actor.parameters())
                     version = extra
                 else:
                     allowed = value
@@ -175,6 +183,7 @@ class PSAC:
             self.collector.on_restart = self.reverser.on_restart if self.reverser else None
         self._process: multiprocessing.Process | None = None
         self._conn: Connection | None = None
+        self._weights = None  # the shared array the actor weights reach the collector through
         self._allowed = 0.0  # env steps the collector process may reach
         self._episodes: list[dict[str, float]] = []  # finished in the collector process, not yet drained
         self._synced_at = 0  # learner update count of the collector's weights
@@ -236,8 +245,9 @@ class PSAC:
         sac = self.sac
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
+        self._weights = ctx.Array(ctypes.c_float, sum(p.numel() for p in sac.actor.parameters()))
         windows = sac.buffer.windows
-        args = (child, self.env.config, self.env.num_envs, self._env_seed, self.bidirectional,
+        args = (child, self._weights, self.env.config, self.env.num_envs, self._env_seed, self.bidirectional,
                 (sac.obs_dim, sac.act_dim, sac.hparams["hidden"]),
                 {"obs_dim": sac.obs_dim, "act_dim": sac.act_dim, "num_envs": windows.num_envs,
                  "n_step": windows.n_step, "gamma": windows.gamma}, sac.learning_starts, sac.num_timesteps,
@@ -250,13 +260,16 @@ class PSAC:
         self._sync()
 
     def _allow(self, until_steps: int) -> None:
-        """Let the collector go on up to ``until_steps``, or to ``policy_sync_every`` updates ahead."""
+        """Let the collector go on up to ``until_steps``, or to ``policy_sync_every`` updates ahead (and, until
+        the buffer holds a batch, one vector step at a time past that: no update can run before)."""
         sac = self.sac
         limit = float(until_steps)
-        if len(sac.buffer) >= sac.batch_size and sac.replay_ratio > 0:
+        if sac.replay_ratio > 0:
             start = max(sac.learning_starts, self._learn_from)
             ahead = sac.num_updates - self._updates_from + self.policy_sync_every + 1
             limit = min(limit, start + ahead / sac.replay_ratio)
+            if len(sac.buffer) < sac.batch_size:
+                limit = max(limit, min(float(until_steps), sac.num_timesteps + self.env.num_envs))
         if limit > self._allowed:
             self._allowed = limit
             self._conn.send(("allow", limit, None))
@@ -280,8 +293,10 @@ class PSAC:
     def _sync(self) -> None:
         self._synced_at = self.sac.num_updates
         if self._conn is not None:
-            weights = {k: v.detach().numpy().copy() for k, v in self.sac.actor.state_dict().items()}
-            self._conn.send(("weights", weights, self._synced_at))
+            flat = torch.nn.utils.parameters_to_vector(self.sac.actor.parameters()).detach().numpy()
+            with self._weights.get_lock():
+                np.frombuffer(self._weights.get_obj(), dtype=np.float32)[:] = flat
+            self._conn.send(("weights", None, self._synced_at))
 
     def close(self) -> None:
         """Stop the collector process (``parallel``). A later :meth:`run` starts a new one, whose robots start
