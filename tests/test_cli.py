@@ -133,3 +133,19 @@ def test_sim_writes_a_gif(tmp_path):
     assert frames > 5 and "outcome" in res.stdout
     bad = run("sim", "--policy", "nope", "--gif", gif)
     assert bad.returncode == 2 and "unknown policy" in bad.stderr
+    for target in (tmp_path / "episode.png", tmp_path):  # refused before any episode runs
+        bad = run("sim", "--episodes", "50", "--gif", target)
+        assert bad.returncode == 2 and "must be a .gif file" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_sim_runs_the_shipped_policy_on_its_own_difficulty():
+    from drlplan.rl.sim_cli import run_sim
+
+    assert run_sim(None, 0, "default", None)["difficulty"] == "easy"  # the shipped policy's
+    assert run_sim(None, 0, "random", None)["difficulty"] == "medium"
+    assert run_sim(None, 0, "default", None, difficulty="hard")["difficulty"] == "hard"
+
+
+def test_eval_refuses_threads_below_one():
+    bad = run("eval", "--episodes", "5", "--threads", "0")
+    assert bad.returncode == 2 and "positive integer" in bad.stderr and "Traceback" not in bad.stderr

@@ -66,6 +66,16 @@ def test_bad_construction_is_refused():
         NavEnv().reset(seed=0, options={"task": "maze"})
 
 
+def test_vector_env_refuses_a_step_before_reset_and_a_bad_seed():
+    envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(gym.error.ResetNeeded):
+        envs.step(np.zeros((2, 2), dtype=np.float32))
+    with pytest.raises(InputError, match="seed must be an integer, 2 seeds or None"):
+        envs.reset(seed=True)
+    envs.reset(seed=[3, 4])
+    assert envs.step(np.zeros((2, 2), dtype=np.float32))[0].shape == (2, envs.single_observation_space.shape[0])
+
+
 def test_rllib_style_config_mapping():
     env = NavEnv({"beams": 20, "difficulty": "easy"})  # Ray RLlib passes its env_config positionally
     assert env.observation_space.shape == (25,) and env.sim.difficulty == "easy"

@@ -149,6 +149,45 @@ def test_learn_save_load_round_trip(tmp_path):
     assert {k: v.item() for k, v in a.items()} == {k: v.item() for k, v in b.items()}
 
 
+def test_n_step_learning_waits_for_the_first_stored_row():
+    model = SAC(gym.make("Pendulum-v1"), hidden=(8, 8), batch_size=8, learning_starts=0, n_step=3, seed=0)
+    model.learn(10)  # the first 3-step row is stored at the third step; no update may run before it
+    assert len(model.buffer) == 8 and model.num_updates == 8
+
+
+def test_a_second_learn_goes_on_with_the_same_episodes():
+    model = SAC(gym.make("Pendulum-v1"), hidden=(8, 8), buffer_size=500, learning_starts=10**6, seed=0)
+    model.learn(100)
+    model.learn(100)
+    # Pendulum runs 200-step episodes: one episode, its rows chained, none replayed from a second reset.
+    buf = model.buffer
+    assert len(buf) == 200 and torch.equal(buf.next_obs[:199], buf.obs[1:200])
+    with pytest.raises(ValueError, match="empty replay buffer"):
+        SAC(gym.make("Pendulum-v1")).buffer.sample(4)
+
+
+def test_a_vector_env_that_autoresets_in_the_same_step_is_refused():
+    from gymnasium.vector import AutoresetMode
+
+    env = gym.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync",
+                       vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})
+    with pytest.raises(InputError, match="autoreset mode NEXT_STEP"):
+        SAC(env)
+
+
+def test_load_into_an_env_of_other_spaces_is_an_input_error(tmp_path):
+    path = pendulum_model().save(tmp_path / "sac.pt")
+    with pytest.raises(InputError, match="observations of 3 and actions of 1 values, but the env has 4 and 1"):
+        SAC.load(path, _box_env(4, 1))
+
+
+def _box_env(obs_dim: int, act_dim: int) -> gym.Env:
+    class Box(gym.Env):
+        observation_space = gym.spaces.Box(-1, 1, (obs_dim,), np.float32)
+        action_space = gym.spaces.Box(-1, 1, (act_dim,), np.float32)
+    return Box()
+
+
 def test_load_missing_or_corrupt_checkpoint_is_one_line_input_error(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         SAC.load(tmp_path / "nope.pt", gym.make("Pendulum-v1"))

@@ -3,6 +3,7 @@ collector process, resume after ``kill -9`` of a training subprocess, and a shor
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -48,10 +49,22 @@ def test_config_yaml_and_overrides_with_type_conversion(tmp_path):
 @pytest.mark.parametrize("overrides, match", [(["bacth_size=3"], "unknown key bacth_size"),
                                               (["sim.beam=3"], "unknown key sim.beam"),
                                               (["batch_size=many"], "batch_size must be an integer"),
-                                              (["gamma"], "key=value")])
+                                              (["gamma"], "key=value"),
+                                              (["max_minutes=0"], "max_minutes must be positive"),
+                                              (["tau=2"], r"tau must lie in \(0, 1\]"),
+                                              (["buffer_size=100"], r"batch_size \(256\) must not exceed")])
 def test_bad_overrides_name_the_key(overrides, match):
     with pytest.raises(InputError, match=match):
         TrainConfig.load(None, overrides)
+
+
+def test_exponent_numbers_are_numbers_in_overrides_and_files(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("learning_rate: 3e-4\nsim: {lidar_dropout: 1e-2}\n")
+    cfg = TrainConfig.load(path, ["replay_ratio=1e-3", "sim.lidar_noise_std=5E-3"])
+    assert (cfg.learning_rate, cfg.replay_ratio) == (3e-4, 1e-3)
+    assert (cfg.sim_config().lidar_dropout, cfg.sim_config().lidar_noise_std) == (1e-2, 5e-3)
+    assert TrainConfig.load(None, ["sim.difficulty=easy", "seed=7"]).seed == 7  # text and integers unchanged
 
 
 def test_unknown_yaml_key_is_named(tmp_path):
@@ -211,6 +224,11 @@ def test_parallel_psac_never_waits_for_a_collector_at_its_allowance():
     assert stalled == []
 
 
+def test_psac_refuses_a_batch_larger_than_its_buffer():
+    with pytest.raises(InputError, match=r"batch_size \(256\) must not exceed buffer_size \(200\)"):
+        PSAC(SimConfig(**SMALL), num_envs=2, parallel=False, batch_size=256, buffer_size=200)
+
+
 def test_parallel_psac_reports_a_collector_process_that_died():
     algo = PSAC(SimConfig(**SMALL), num_envs=2, parallel=True, bidirectional=False, hidden=(8,), batch_size=16,
                 learning_starts=50, buffer_size=1000)
@@ -270,6 +288,38 @@ def test_resume_refuses_changed_fields_and_missing_checkpoint(tmp_path, capsys):
     assert train_cli(["train", "--run-dir", str(tmp_path), "--config", str(tmp_path / "nope.yaml")]) == 2
     err = capsys.readouterr().err
     assert "cannot read" in err and err.count("\n") == 1
+    config = write_config(tmp_path, total_steps=400, learning_starts=200, parallel=False, hidden=[8],
+                          eval_every=10**6, eval_episodes=4, checkpoint_every=200)
+    (tmp_path / "a_file").write_text("")
+    assert train_cli(["train", "--config", str(config), "--run-dir", str(tmp_path / "a_file")]) == 2
+    assert "is a file" in capsys.readouterr().err
+    run = tmp_path / "run"
+    assert train_cli(["train", "--config", str(config), "--run-dir", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    (run / "config.yaml").write_text(yaml.safe_dump({**saved, "hidden": [16], "gamma": 0.9}))
+    assert train_cli(["train", "--run-dir", str(run), "--resume", "--set", "total_steps=800"]) == 2
+    err = capsys.readouterr().err
+    assert "no longer matches the checkpoint in gamma, hidden" in err and err.count("\n") == 1
+
+
+def test_resume_keeps_a_best_policy_evaluated_after_the_last_checkpoint(tmp_path):
+    config = write_config(tmp_path, total_steps=400, learning_starts=200, parallel=False, hidden=[8],
+                          eval_every=10**6, eval_episodes=4, checkpoint_every=200)
+    run = tmp_path / "run"
+    assert train_cli(["train", "--config", str(config), "--run-dir", str(run), "--no-progress"]) == 0
+    # As after a crash between an evaluation and the next checkpoint: best_policy.npz holds a better
+    # evaluation than the checkpoint knows of.
+    state = load_checkpoint(run / "checkpoint.pt")
+    save_checkpoint({**state, "best_eval": {**state["best_eval"], "success_rate": -1.0}}, run / "checkpoint.pt")
+    with np.load(run / "best_policy.npz") as data:
+        arrays = dict(data)
+    meta = json.loads(str(arrays["meta"]))
+    meta["info"]["eval"] = {"step": 1, "wall_s": 0.0, "episodes": 4, "success_rate": 1.0, "collision_rate": 0.0}
+    np.savez(run / "best_policy.npz", **{**arrays, "meta": np.array(json.dumps(meta))})
+    assert train_cli(["train", "--run-dir", str(run), "--resume", "--no-progress", "--set", "total_steps=600"]) == 0
+    assert load_policy(run / "best_policy.npz").meta["info"]["eval"]["success_rate"] == 1.0  # not replaced
+    assert json.loads((run / "summary.json").read_text())["best_eval"]["step"] == 1
 
 
 def test_smoke_training_success_rises(tmp_path):

@@ -229,7 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim = verbs.add_parser("sim", help="drive the lidar simulator with a policy and write a GIF")
     sim.add_argument("--task", default=None,
                      help="built-in scenario name (default: the policy's own task; open for random/straight)")
-    sim.add_argument("--difficulty", default="medium", choices=("easy", "medium", "hard"))
+    sim.add_argument("--difficulty", default=None, choices=("easy", "medium", "hard"),
+                     help="default: the policy's own (medium for random/straight)")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--policy", default="default",
                      help="default (the shipped trained policy), random, straight, or a policy .npz file")

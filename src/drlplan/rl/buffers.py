@@ -155,6 +155,8 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int, generator: torch.Generator | None = None) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
         with self._lock:
             idx = torch.randint(0, self.size, (batch_size,), generator=generator)
             # index_select gathers rows several times faster than indexing with a tensor (t[idx]) on CPU.

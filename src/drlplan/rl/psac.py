@@ -36,6 +36,7 @@ import numba
 import numpy as np
 import torch
 
+from drlplan.errors import InputError
 from drlplan.rl.buffers import NStepWindows
 from drlplan.rl.config import SimConfig
 from drlplan.rl.networks import Actor
@@ -173,6 +174,9 @@ class PSAC:
                  env_seed: int | None = None, **sac_kwargs):
         self.env = NavVectorEnv(num_envs, sim_config)
         self.sac = SAC(self.env, seed=seed, **sac_kwargs)
+        if self.sac.batch_size > self.sac.buffer.capacity:  # PSAC samples only once a whole batch is stored
+            raise InputError(f"batch_size ({self.sac.batch_size}) must not exceed buffer_size "
+                             f"({self.sac.buffer.capacity})")
         self.parallel, self.bidirectional, self.policy_sync_every = parallel, bidirectional, policy_sync_every
         self._env_seed = seed if env_seed is None else env_seed
         self.collector: Collector | None = None
@@ -209,7 +213,9 @@ class PSAC:
     def run(self, until_steps: int, on_update: Callable[[dict], None] | None = None,
             should_stop: Callable[[], bool] = lambda: False) -> None:
         """Collect and learn until :attr:`env_steps` reaches ``until_steps`` (or ``should_stop()``);
-        ``on_update(losses)`` sees the losses of each update."""
+        ``on_update(losses)`` sees the losses of each update. With ``parallel`` a call may end up to
+        ``policy_sync_every + 1`` updates short of the replay ratio (the collector runs that far ahead); the
+        next call makes them up."""
         if not self.parallel:
             while self.env_steps < until_steps and not should_stop():
                 self._collect()

@@ -22,8 +22,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from gymnasium.vector import VectorEnv
+from gymnasium.vector import AutoresetMode, VectorEnv
 
+from drlplan.errors import InputError
 from drlplan.rl.buffers import Batch, ReplayBuffer
 from drlplan.rl.networks import Actor, TwinQ
 
@@ -60,6 +61,16 @@ def env_spaces(env: gym.Env | VectorEnv) -> tuple[gym.spaces.Box, gym.spaces.Box
     if isinstance(env, VectorEnv):
         return env.single_observation_space, env.single_action_space
     return env.observation_space, env.action_space
+
+
+def check_autoreset(env: gym.Env | VectorEnv) -> None:
+    """Refuse a vector env that does not autoreset on the next step (Gymnasium's default mode), the only one
+    the replay buffer reads correctly: in the others a final observation and the next reset would be stored
+    as one transition."""
+    if isinstance(env, VectorEnv):
+        mode = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.NEXT_STEP.value):
+            raise InputError(f"SAC needs a vector env in autoreset mode NEXT_STEP, got {mode}")
 
 
 class Collector:
@@ -155,6 +166,7 @@ class SAC:
                  replay_ratio: float = 1.0, n_step: int = 1, hidden: Sequence[int] = (256, 256),
                  ent_coef: str | float = "auto", init_alpha: float = 1.0, target_entropy: float | None = None,
                  actor_averaging: float = 0.0, seed: int | None = None):
+        check_autoreset(env)
         obs_space, act_space = env_spaces(env)
         self.env = env
         self.obs_dim, self.act_dim = int(np.prod(obs_space.shape)), int(np.prod(act_space.shape))
@@ -192,6 +204,7 @@ class SAC:
                                    gamma=gamma, next_step_autoreset=isinstance(env, VectorEnv))
         self.num_updates = 0
         self.num_timesteps = 0
+        self._collector: Collector | None = None  # made by the first learn(), kept by the later ones
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and the temperature on ``batch``; returns the losses
@@ -259,9 +272,11 @@ class SAC:
         """Collect ``total_timesteps`` env steps on :attr:`env`, training as they come in.
 
         Every ``log_interval`` env steps ``callback(self, scalars)`` receives the latest losses and episode
-        statistics; returning ``False`` stops training.
+        statistics; returning ``False`` stops training. A later call goes on with the same episodes.
         """
-        collector = Collector(self.env, self.buffer, self.actor, self.seed)
+        if self._collector is None:
+            self._collector = Collector(self.env, self.buffer, self.actor, self.seed)
+        collector = self._collector
         due = 0.0
         next_log = self.num_timesteps + log_interval
         losses: dict[str, torch.Tensor] = {}
@@ -269,7 +284,7 @@ class SAC:
         end = self.num_timesteps + total_timesteps
         while self.num_timesteps < end:
             self.num_timesteps += collector.step(random=self.num_timesteps < self.learning_starts)
-            if self.num_timesteps >= self.learning_starts:
+            if self.num_timesteps >= self.learning_starts and len(self.buffer):  # n-step rows come late
                 due += self.replay_ratio * collector.num_envs
                 steps, due = int(due), due - int(due)
                 if steps:
@@ -287,7 +302,8 @@ class SAC:
         return self
 
     def predict(self, observation: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        """Actions for one observation or a batch, scaled to the env's bounds (SB3's signature)."""
+        """Actions for one observation or a batch, scaled to the env's bounds, and ``None``, as SB3's
+        ``predict`` returns them; deterministic (the squashed mean) unless asked otherwise."""
         obs = torch.as_tensor(np.asarray(observation, np.float32))
         with torch.inference_mode():
             single = obs.ndim == 1
@@ -340,6 +356,11 @@ class SAC:
         from drlplan.rl.checkpoint import load_checkpoint
 
         state = load_checkpoint(path, required=("hparams", "actor", "critic"))
+        obs_space, act_space = env_spaces(env)
+        sizes = (int(np.prod(obs_space.shape)), int(np.prod(act_space.shape)))
+        if sizes != (state.get("obs_dim"), state.get("act_dim")):
+            raise InputError(f"checkpoint {path}: made for observations of {state.get('obs_dim')} and actions of "
+                             f"{state.get('act_dim')} values, but the env has {sizes[0]} and {sizes[1]}")
         model = cls(env, **state["hparams"])
         model.load_state_dict(state)
         return model

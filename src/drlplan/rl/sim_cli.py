@@ -5,7 +5,8 @@ Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from 
 own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
 the lidar sees an obstacle ahead), ``default`` (the shipped trained policy), a policy file written by
 ``drlplan train``, or, from Python, any callable mapping an observation to an action. A trained policy runs on
-the simulator settings it was trained with (its car's speed range, lidar, ...) and by default on its own task.
+the simulator settings it was trained with (its car's speed range, lidar, ...) and by default on its own task
+and difficulty.
 """
 
 from __future__ import annotations
@@ -77,24 +78,28 @@ def _trained_policy(policy: str | Policy):
 
 
 def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path | None, episodes: int = 1, *,
-            difficulty: str = "medium", config: SimConfig | Mapping[str, Any] | None = None,
+            difficulty: str | None = None, config: SimConfig | Mapping[str, Any] | None = None,
             fps: float | None = None) -> dict[str, Any]:
     """Run ``episodes`` episodes (see the module docstring); write them to ``gif`` if given.
 
-    ``task`` None is the policy's own first task (``open`` for ``random`` and ``straight``). ``config`` sets
-    other simulator fields over those the policy was trained with (its task, pool and difficulty fields are
-    replaced). Returns a JSON-ready summary: per episode its seed, steps, return, outcome (goal, collision or
-    timeout) and final distance to the goal.
+    ``task`` None is the policy's own first task (``open`` for ``random`` and ``straight``), ``difficulty``
+    None the policy's own (medium for those two). ``config`` sets other simulator fields over those the
+    policy was trained with (its task, pool and difficulty fields are replaced). Returns a JSON-ready
+    summary: per episode its seed, steps, return, outcome (goal, collision or timeout) and final distance
+    to the goal.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise InputError(f"episodes must be a positive integer, got {episodes!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    if gif is not None and Path(gif).suffix.lower() != ".gif":
+        raise InputError(f"--gif {gif}: the output must be a .gif file")
     trained = _trained_policy(policy)
     base = SimConfig.resolve(trained.sim_config if trained is not None else None)
     if config is not None:
         base = SimConfig.resolve(base, **(config.to_dict() if isinstance(config, SimConfig) else dict(config)))
     task = task or (base.tasks[0] if trained is not None else "open")
+    difficulty = difficulty or base.difficulty
     frames: list[np.ndarray] = []
     results = []
     act = trained

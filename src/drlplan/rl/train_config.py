@@ -8,6 +8,7 @@ converted to the field's type (``true``/``false``, numbers, ``[256, 256]`` lists
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -76,8 +77,15 @@ class TrainConfig:
         _number("gamma", self.gamma)
         if not 0 < self.gamma <= 1:
             raise InputError(f"train config: gamma must lie in (0, 1], got {self.gamma}")
+        if self.tau > 1:
+            raise InputError(f"train config: tau must lie in (0, 1], got {self.tau}")
+        if self.batch_size > self.buffer_size:
+            raise InputError(f"train config: batch_size ({self.batch_size}) must not exceed buffer_size "
+                             f"({self.buffer_size})")
         if self.max_minutes is not None:
             _number("max_minutes", self.max_minutes)
+            if self.max_minutes <= 0:
+                raise InputError(f"train config: max_minutes must be positive (or null), got {self.max_minutes}")
         if self.target_entropy is not None:
             _number("target_entropy", self.target_entropy)
         hidden = self.hidden
@@ -131,7 +139,7 @@ class TrainConfig:
         if path is not None:
             path = Path(path)
             try:
-                values = yaml.safe_load(path.read_text()) or {}
+                values = yaml.load(path.read_text(), Loader=_Loader) or {}
             except OSError as exc:
                 raise InputError(f"train config {path}: cannot read ({exc.strerror})") from None
             except yaml.YAMLError as exc:
@@ -168,9 +176,21 @@ class TrainConfig:
         return replace(self, **changes) if changes else self
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading exponent floats without a decimal point (``1e-3``) as numbers, as YAML
+    1.2 does, rather than as text."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?"
+               r"|\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+    list("-+0123456789."))
+
+
 def _parse_value(key: str, text: str) -> Any:
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)
     except yaml.YAMLError:
         raise InputError(f"--set {key}: cannot read the value {text!r}") from None
 

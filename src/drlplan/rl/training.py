@@ -45,7 +45,7 @@ from drlplan.errors import InputError
 from drlplan.io.plan_file import write_json_atomic
 from drlplan.rl.checkpoint import load_checkpoint, save_checkpoint
 from drlplan.rl.evaluate import evaluate
-from drlplan.rl.policy_file import save_policy
+from drlplan.rl.policy_file import load_policy, save_policy
 from drlplan.rl.psac import PSAC
 from drlplan.rl.train_config import TrainConfig
 
@@ -160,6 +160,13 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
             raise InputError(f"--resume cannot change {', '.join(changed)}; it may change "
                              f"{', '.join(RESUMABLE_FIELDS)}")
         config = TrainConfig.load(run_dir / "config.yaml", resume_overrides)
+        saved, now = state.get("config", {}), config.to_dict()
+        edited = sorted(k for k in saved if k not in RESUMABLE_FIELDS and saved[k] != now.get(k))
+        if edited:
+            raise InputError(f"{run_dir / 'config.yaml'} no longer matches the checkpoint in {', '.join(edited)}: "
+                             "a resumed run keeps its config (only the --set fields of --resume may change)")
+    elif run_dir.exists() and not run_dir.is_dir():
+        raise InputError(f"run dir {run_dir} is a file, not a folder")
     elif ckpt_path.exists():
         raise InputError(f"run dir {run_dir} already holds a run (checkpoint.pt): use --resume or another --run-dir")
     torch.set_num_threads(config.torch_threads)
@@ -181,6 +188,8 @@ def train(config: TrainConfig | None, run_dir: str | Path, *, resume: bool = Fal
     if state is not None:
         algo.load_state_dict(state)
         history, elapsed0, best = state["history"], state["elapsed_s"], state.get("best_eval")
+        if (run_dir / "best_policy.npz").exists():  # written by an evaluation after the checkpoint, perhaps
+            best = load_policy(run_dir / "best_policy.npz").meta["info"]["eval"]
     log = ScalarLog(run_dir)
     sim_cfg = config.sim_config()
     t0 = time.perf_counter()

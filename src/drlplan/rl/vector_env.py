@@ -13,11 +13,12 @@ learners must drop that transition (its "observation" belongs to the finished ep
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -51,6 +52,7 @@ class NavVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._was_reset = False
         everywhere = np.ones(self.num_envs, dtype=bool)  # every info key is set for every sub-env
         everywhere.setflags(write=False)
         self._info_masks = {f"_{key}": everywhere for key in self.sim.infos()}
@@ -65,6 +67,8 @@ class NavVectorEnv(VectorEnv):
             super().reset(seed=int(seed))
             seeds = [int(seed) + i for i in range(self.num_envs)]
         else:
+            if isinstance(seed, (bool, str, bytes)) or not isinstance(seed, (Sequence, np.ndarray)):
+                raise InputError(f"reset: seed must be an integer, {self.num_envs} seeds or None, got {seed!r}")
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise InputError(f"reset: expected {self.num_envs} seeds, got {len(seeds)}")
@@ -73,11 +77,14 @@ class NavVectorEnv(VectorEnv):
             self.sim.seed([seeds[i] for i in fresh], fresh)
         obs = self.sim.reset().copy()
         self._autoreset[:] = False
+        self._was_reset = True
         for r in self._renderers:
             r.restart()
         return obs, self._infos()
 
     def step(self, actions):
+        if not self._was_reset:
+            raise ResetNeeded("call reset() before step()")
         restart = self._autoreset
         result = self.sim.step(actions, restart=restart)
         self._autoreset = result.terminated | result.truncated
