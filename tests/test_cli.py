@@ -146,6 +146,18 @@ def test_sim_runs_the_shipped_policy_on_its_own_difficulty():
     assert run_sim(None, 0, "default", None, difficulty="hard")["difficulty"] == "hard"
 
 
+def test_sim_episodes_drive_distinct_scenarios_and_name_their_seeds():
+    from drlplan.rl.sim_cli import run_sim
+    from drlplan.rl.tasks import start_has_room
+    from drlplan.world.scenarios import make_scenario
+
+    episodes = run_sim("pocket", 0, "default", None, episodes=3)["episodes"]
+    seeds = [ep["seed"] for ep in episodes]
+    assert seeds == sorted(set(seeds)) and seeds[0] >= 0
+    # pocket seed 0 leaves the forward-only car no room, so the pool rule moves on to the next seed
+    assert not start_has_room(make_scenario("pocket", 0, None, "easy"), allow_reverse=False) and seeds[0] == 1
+
+
 def test_eval_refuses_threads_below_one():
     bad = run("eval", "--episodes", "5", "--threads", "0")
     assert bad.returncode == 2 and "positive integer" in bad.stderr and "Traceback" not in bad.stderr

@@ -48,6 +48,33 @@ def test_ranges_match_the_reference_on_scenario_maps(name):
     assert np.abs(fast - reference_ranges(grid, poses, 72, 25.0)).max() < EXACT
 
 
+@pytest.mark.parametrize("row", [3, 4])  # the square below the beam's line, and above it
+@pytest.mark.parametrize("heading", [0.0, math.pi])
+def test_a_beam_along_a_grid_line_sees_the_face_it_runs_along(row, heading):
+    data = np.zeros((10, 20), dtype=np.int8)
+    data[row, 10] = 100  # the square [10, 11] x [row, row + 1]; the beam runs along y = 4
+    grid = OccupancyGrid(data, 1.0)
+    x = 2.0 if heading == 0.0 else 18.0
+    beam = cast_rays(grid, [(x, 4.0, heading)], 4, 100.0)[0, 0]
+    assert beam == pytest.approx(8.0 if heading == 0.0 else 7.0, abs=EXACT)
+    assert reference_ranges(grid, [(x, 4.0, heading)], 4, 100.0)[0, 0] == pytest.approx(beam, abs=EXACT)
+
+
+def test_ranges_match_the_reference_at_the_scenarios_own_starts_and_goals():
+    # Built-in tasks put the car on cell boundaries with headings of 0 or pi: beams along grid lines.
+    cfg = SimConfig()
+    poses = {name: [] for name in cfg.tasks}
+    for name in cfg.tasks:
+        for seed in range(4):
+            for difficulty in ("easy", "hard"):
+                scenario = make_scenario(name, seed, None, difficulty)
+                fast = cast_rays(scenario.grid, [scenario.start, scenario.goal], 36, 10.0, cfg.sensor_offset)
+                ref = reference_ranges(scenario.grid, [scenario.start, scenario.goal], 36, 10.0, cfg.sensor_offset)
+                assert np.abs(fast - ref).max() < EXACT, (name, seed, difficulty)
+                poses[name] += [scenario.start[2], scenario.goal[2]]
+    assert sum(h in (0.0, math.pi, -math.pi) for hs in poses.values() for h in hs) > 20  # the case occurs
+
+
 def test_walled_box_closed_form():
     data = np.zeros((40, 60), dtype=np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100

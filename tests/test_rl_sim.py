@@ -283,6 +283,30 @@ def test_robots_are_independent_of_the_batch_and_deterministic():
     assert batch.episode.min() >= 2  # several episodes, so task draws were compared too
 
 
+def test_reset_and_place_hand_out_copies_and_bad_calls_change_nothing():
+    sim = NavSim(3, SimConfig(tasks=("open",), map_pool_size=2))
+    sim.seed([1, 2, 3])
+    first = sim.reset()
+    kept = first.copy()
+    sim.step(np.full((3, 2), 0.5))
+    assert np.array_equal(first, kept)  # not the simulator's live buffer
+    placed = sim.place([0], sim.start[[0]], sim.goal[[0]], [0])
+    sim.step(np.full((3, 2), 0.5))
+    assert not np.array_equal(placed, sim.obs)
+    keys = sim.keys.copy()
+    with pytest.raises(InputError, match="non-negative"):
+        sim.seed([7, 8, -1])
+    assert np.array_equal(sim.keys, keys)  # robots 0 and 1 were not re-keyed before robot 2 was refused
+    with pytest.raises(InputError, match=r"robot indices must lie in 0..2"):
+        sim.place([5], [(1.0, 1.0, 0.0)], [(2.0, 2.0, 0.0)], [0])
+
+
+def test_a_curriculum_needs_the_built_in_pools():
+    scenario = make_scenario("open", 0)
+    with pytest.raises(InputError, match="curriculum needs the built-in map pools"):
+        NavSim(1, SimConfig(), scenarios=[scenario], curriculum=SuccessCurriculum(("easy", "hard")))
+
+
 def test_other_seeds_draw_other_tasks():
     a, b = NavSim(8), NavSim(8)
     a.seed(list(range(8)))

@@ -5,8 +5,12 @@ the map's border along the beam, capped at the maximum range. :func:`scan_nb` wa
 free cells: every free cell stores how many rings of free cells surround it (its chessboard distance to the
 nearest blocked cell, less one), so the ray may leave the whole square of ``2k + 1`` cells around its current
 cell in one step and lands exactly on the box face it crosses. Next to obstacles the boxes shrink to single
-cells and the walk becomes the Amanatides-Woo cell traversal; the result is exact either way. Beam ``k`` of
-``B`` points ``2 pi k / B`` counter-clockwise from the heading.
+cells and the walk becomes the Amanatides-Woo cell traversal; the result is exact either way. A beam that
+runs along a grid line (to within :data:`GRAZE` cells over its whole length: a heading of 0 or pi from a
+sensor on a cell boundary, as at many scenario starts) touches the cells on both sides of the line and is
+walked on both; without that tolerance, rounding in the last bit would decide whether such a beam sees a
+wall face it runs along. Beam ``k`` of ``B``
+points ``2 pi k / B`` counter-clockwise from the heading.
 
 :func:`reference_ranges` is the slow brute-force check: every ray against every obstacle square (slab test)
 and the border, in plain numpy.
@@ -24,6 +28,8 @@ from drlplan.world.grid import OccupancyGrid
 
 #: Free rings stored at most (int8); a smaller box is still free, so capping only costs steps in huge spaces.
 _MAX_RINGS = 127
+#: A beam that stays this close (in cells) to a grid line over its whole length touches the cells on both sides.
+GRAZE = 1e-9
 
 
 def beam_angles(beams: int) -> np.ndarray:
@@ -92,6 +98,29 @@ def _direction(c, s, beam_cos, beam_sin, k):
 
 
 @njit(cache=True)
+def _cast_one(field, base, width, gx, gy, dx, dy, reach):
+    """Range in cells of one ray from ``(gx, gy)`` (which may lie in an obstacle cell: range 0)."""
+    state, ray = _ray_start(gx, gy, dx, dy)
+    while state[1] >= 0:
+        state = _ray_step(state, ray, field, base, width, gx, gy, dx, dy, reach)
+    return state[0]
+
+
+@njit(cache=True)
+def _graze(field, base, width, gx, gy, dx, dy, reach, t):
+    """``t``, or less for a ray along a grid line (see the module docstring): then also walked, parallel to
+    the line, through the rows (or columns) on both sides of it."""
+    line_y, line_x = round(gy), round(gx)
+    if abs(dy) * reach <= GRAZE and abs(gy - line_y) <= GRAZE:
+        for side in (-0.5, 0.5):
+            t = min(t, _cast_one(field, base, width, gx, line_y + side, math.copysign(1.0, dx), 0.0, reach))
+    elif abs(dx) * reach <= GRAZE and abs(gx - line_x) <= GRAZE:
+        for side in (-0.5, 0.5):
+            t = min(t, _cast_one(field, base, width, line_x + side, gy, 0.0, math.copysign(1.0, dy), reach))
+    return t
+
+
+@njit(cache=True)
 def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_cos, beam_sin, max_range, out):
     """Fill ``out`` with the ranges (m) of all beams of a lidar ``offset`` ahead of a rear-axle pose (numba).
 
@@ -123,7 +152,13 @@ def scan_nb(field, base, height, width, res, ox, oy, x, y, c, s, offset, beam_co
             b = _ray_step(b, ray_b, field, base, width, gx, gy, dxb, dyb, reach)
             e = _ray_step(e, ray_c, field, base, width, gx, gy, dxc, dyc, reach)
             f = _ray_step(f, ray_d, field, base, width, gx, gy, dxd, dyd, reach)
-        out[k], out[k1], out[k2], out[k3] = a[0] * res, b[0] * res, e[0] * res, f[0] * res
+        ta, tb, tc, td = a[0], b[0], e[0], f[0]
+        if min(abs(dxa * dya), abs(dxb * dyb), abs(dxc * dyc), abs(dxd * dyd)) * reach <= GRAZE:  # along an axis
+            ta = _graze(field, base, width, gx, gy, dxa, dya, reach, ta)
+            tb = _graze(field, base, width, gx, gy, dxb, dyb, reach, tb)
+            tc = _graze(field, base, width, gx, gy, dxc, dyc, reach, tc)
+            td = _graze(field, base, width, gx, gy, dxd, dyd, reach, td)
+        out[k], out[k1], out[k2], out[k3] = ta * res, tb * res, tc * res, td * res
 
 
 @njit(cache=True, parallel=True)
@@ -145,32 +180,37 @@ def cast_rays(grid: OccupancyGrid, poses, beams: int, max_range: float, offset: 
 
 
 def reference_ranges(grid: OccupancyGrid, poses, beams: int, max_range: float, offset: float = 0.0) -> np.ndarray:
-    """Brute-force ranges ``(n, beams)``: each ray against every obstacle square and the border (numpy)."""
+    """Brute-force ranges ``(n, beams)``: each ray against every obstacle square and the border (numpy, in
+    cells). A ray along a grid line (see the module docstring) is put onto the line, where it touches the
+    squares on both sides."""
     poses = np.atleast_2d(np.asarray(poses, dtype=np.float64))
     rows, cols = np.nonzero(grid.obstacles)
+    box_lo = np.stack([cols, rows]).astype(np.float64)  # (2, m), in cells
+    box_hi = box_lo + 1.0
     res, (ox, oy) = grid.resolution, grid.origin[:2]
-    box_lo = np.stack([ox + cols * res, oy + rows * res])  # (2, m)
-    box_hi = box_lo + res
-    xmin, xmax, ymin, ymax = grid.extent
+    size = np.array([grid.width, grid.height], dtype=np.float64)
+    reach = max_range / res
     out = np.empty((poses.shape[0], beams))
     with np.errstate(divide="ignore", invalid="ignore"):
         for i, (x, y, th) in enumerate(poses):
-            sensor = np.array([x + offset * math.cos(th), y + offset * math.sin(th)])
-            if not grid.contains(*sensor):
+            sensor = np.array([(x + offset * math.cos(th) - ox) / res, (y + offset * math.sin(th) - oy) / res])
+            if not (0.0 <= sensor[0] < size[0] and 0.0 <= sensor[1] < size[1]):
                 out[i] = 0.0
                 continue
             for k, a in enumerate(th + beam_angles(beams)):
-                d = np.array([math.cos(a), math.sin(a)])
-                t1 = (box_lo - sensor[:, None]) / d[:, None]
-                t2 = (box_hi - sensor[:, None]) / d[:, None]
+                d, s = np.array([math.cos(a), math.sin(a)]), sensor.copy()
+                for axis, across in ((0, 1), (1, 0)):
+                    if abs(d[across]) * reach <= GRAZE and abs(s[across] - round(s[across])) <= GRAZE:
+                        d[axis], d[across], s[across] = math.copysign(1.0, d[axis]), 0.0, round(s[across])
+                t1 = (box_lo - s[:, None]) / d[:, None]
+                t2 = (box_hi - s[:, None]) / d[:, None]
                 # An axis the ray runs parallel to: inside the slab for all t or for none.
-                inside = (sensor[:, None] >= box_lo) & (sensor[:, None] <= box_hi)
+                inside = (s[:, None] >= box_lo) & (s[:, None] <= box_hi)
                 near = np.where(d[:, None] == 0, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
                 far = np.where(d[:, None] == 0, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
                 enter, leave = near.max(axis=0), far.min(axis=0)
                 hit = (leave >= enter) & (leave >= 0)
                 t_obstacle = np.maximum(enter[hit], 0.0).min() if hit.any() else np.inf
-                exits = [((xmax if d[0] > 0 else xmin) - sensor[0]) / d[0] if d[0] != 0 else np.inf,
-                         ((ymax if d[1] > 0 else ymin) - sensor[1]) / d[1] if d[1] != 0 else np.inf]
-                out[i, k] = min(t_obstacle, min(exits), max_range)
+                exits = [((size[j] if d[j] > 0 else 0.0) - s[j]) / d[j] if d[j] != 0 else np.inf for j in (0, 1)]
+                out[i, k] = min(t_obstacle, min(exits), reach) * res
     return out

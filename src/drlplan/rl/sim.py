@@ -232,6 +232,8 @@ class NavSim:
         self.vehicle = car = self.config.car
         self.curriculum = curriculum
         self._custom = scenarios is not None
+        if self._custom and curriculum is not None:
+            raise InputError("a curriculum needs the built-in map pools; this simulator has its own scenarios")
         if self._custom:
             self._scenarios = tuple(scenarios)
             self._levels = {self.config.difficulty: np.arange(len(self._scenarios))}
@@ -315,8 +317,8 @@ class NavSim:
         idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
         if len(seeds) != idx.shape[0]:
             raise InputError(f"expected {idx.shape[0]} seeds, got {len(seeds)}")
-        for i, s in zip(idx, seeds):
-            self.keys[i] = seed_key(np.random.SeedSequence().entropy if s is None else s)
+        keys = [seed_key(np.random.SeedSequence().entropy if s is None else s) for s in seeds]  # all checked first
+        self.keys[idx] = keys
         self.seeded[idx] = True
         self.episode[idx] = -1
 
@@ -329,12 +331,16 @@ class NavSim:
             self.seed([None] * fresh.size, fresh)
         self._modes[idx] = NEW_TASK
         self._update(idx, self._no_actions)
-        return self.obs
+        return self.obs.copy()
 
     def place(self, idx, start, goal, map_index) -> np.ndarray:
         """Start new episodes for robots ``idx`` on given tasks: rear-axle ``start`` and ``goal`` poses
         ``(len(idx), 3)`` on maps ``map_index`` of :attr:`maps`; returns all observations."""
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        if idx.size == 0:
+            return self.obs.copy()
+        if idx.min() < 0 or idx.max() >= self.num_robots:
+            raise InputError(f"robot indices must lie in 0..{self.num_robots - 1}, got {idx.min()}..{idx.max()}")
         start = np.asarray(start, dtype=np.float64).reshape(idx.size, 3)
         goal = np.asarray(goal, dtype=np.float64).reshape(idx.size, 3)
         maps = np.broadcast_to(np.asarray(map_index, dtype=np.int64), idx.shape)
@@ -345,7 +351,7 @@ class NavSim:
         self.start[idx], self.goal[idx], self.map_index[idx] = start, goal, maps
         self._modes[idx] = PLACED_TASK
         self._update(idx, self._no_actions)
-        return self.obs
+        return self.obs.copy()
 
     # ----------------------------------------------------------------- stepping
     def step(self, actions, restart=None) -> SimStep:

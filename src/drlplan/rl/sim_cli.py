@@ -1,8 +1,9 @@
 """``drlplan sim``: run episodes of ``drlplan/Nav-v0`` on a built-in scenario with a simple policy and
 write them as a GIF (map, lidar rays, car footprint, goal, trail).
 
-Episode ``k`` drives the built-in scenario ``task`` with seed ``seed + k`` from the scenario's own start to its
-own goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
+Episode ``k`` drives the ``k``-th built-in scenario ``task`` from seed ``seed`` on whose start leaves the car room
+to drive away (the rule of the simulator's map pools: other seeds are skipped), from its own start to its own
+goal. Policies: ``random`` (uniform actions, seeded), ``straight`` (steer toward the goal, slow down when
 the lidar sees an obstacle ahead), ``default`` (the shipped trained policy), a policy file written by
 ``drlplan train``, or, from Python, any callable mapping an observation to an action. A trained policy runs on
 the simulator settings it was trained with (its car's speed range, lidar, ...) and by default on its own task
@@ -85,8 +86,8 @@ def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path |
     ``task`` None is the policy's own first task (``open`` for ``random`` and ``straight``), ``difficulty``
     None the policy's own (medium for those two). ``config`` sets other simulator fields over those the
     policy was trained with (its task, pool and difficulty fields are replaced). Returns a JSON-ready
-    summary: per episode its seed, steps, return, outcome (goal, collision or timeout) and final distance
-    to the goal.
+    summary: per episode its scenario seed, steps, return, outcome (goal, collision or timeout) and final
+    distance to the goal.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise InputError(f"episodes must be a positive integer, got {episodes!r}")
@@ -103,11 +104,14 @@ def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path |
     frames: list[np.ndarray] = []
     results = []
     act = trained
+    map_seed = seed
     for k in range(episodes):
-        cfg = SimConfig.resolve(base, tasks=(task,), difficulty=difficulty, map_pool_size=1, map_seed=seed + k,
+        cfg = SimConfig.resolve(base, tasks=(task,), difficulty=difficulty, map_pool_size=1, map_seed=map_seed,
                                 random_task_prob=0.0)
         act = act or make_policy(policy, cfg, seed)
         env = NavEnv(cfg, render_mode="rgb_array" if gif is not None else None)
+        scenario_seed = env.sim.maps.scenarios[0].seed  # map_seed or, if that one was skipped, a later one
+        map_seed = scenario_seed + 1
         obs, info = env.reset(seed=seed + k)
         if gif is not None:
             frames.append(env.render())
@@ -121,7 +125,7 @@ def run_sim(task: str | None, seed: int, policy: str | Policy, gif: str | Path |
                 frames.append(env.render())
         env.close()
         outcome = "collision" if info["collision"] else "goal" if info["is_success"] else "timeout"
-        results.append({"seed": seed + k, "steps": steps, "return": total, "outcome": outcome,
+        results.append({"seed": scenario_seed, "steps": steps, "return": total, "outcome": outcome,
                         "final_distance": info["distance_to_goal"]})
     out = None
     if gif is not None:
