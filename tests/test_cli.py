@@ -125,6 +125,25 @@ def test_plan_no_path_exit_1_and_bad_start_exit_2(tmp_path):
     assert res.returncode == 2 and "missing.yaml" in res.stderr
 
 
+def test_outputs_that_cannot_be_written_exit_2_in_one_line(tmp_path, data_dir):
+    args = ("plan", "--map", data_dir / "ros/tb3_sandbox.yaml", "--start", "-2", "0.5", "0", "--goal", "2", "-0.5",
+            "0")
+    folder = tmp_path / "taken"
+    folder.mkdir()
+    for extra, words in ((("--out", folder), "cannot write"), (("--out", tmp_path / "p.json", "--plot",
+                                                                  tmp_path / "p.jpgz"), "pictures are written")):
+        res = run(*args, *extra)
+        assert res.returncode == 2 and words in res.stderr and "Traceback" not in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # no half-written file left behind
+
+
+def test_map_verbs_read_a_scenario_json(tmp_path):
+    assert run("demo", "--out", tmp_path).returncode == 0
+    res = run("map", "info", tmp_path / "pocket_1.json")
+    assert res.returncode == 0 and "165 x 49 cells" in res.stdout
+
+
 def test_sim_writes_a_gif(tmp_path):
     gif = tmp_path / "episode.gif"
     res = run("sim", "--task", "open", "--seed", "1", "--policy", "straight", "--gif", gif)

@@ -400,6 +400,13 @@ def test_bad_parameters_name_the_parameter(override, name):
         HybridAStar(box_grid(), CAR, **override)
 
 
+def test_params_files_read_exponents_and_nav2_s_unlimited_iterations(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text("max_planning_time: 25e-1\nmax_iterations: -1\n")
+    params = load_params(path)
+    assert params.max_planning_time == 2.5 and params.max_iterations >= 2**62
+
+
 def test_nav2_params_file(tmp_path):
     path = tmp_path / "nav2_params.yaml"
     path.write_text("""

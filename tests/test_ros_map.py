@@ -122,7 +122,18 @@ def test_save_writes_nav2_trinary_and_round_trips(tmp_path, data_dir):
 def test_save_thresholds_like_the_nav2_saver(tmp_path):
     data = np.array([[0, 19, 20, 64, 65, 100, -1]], dtype=np.int8)
     _, pgm = save_ros_map(OccupancyGrid(data, 0.1), tmp_path / "t.yaml")
-    assert np.asarray(Image.open(pgm))[0].tolist() == [254, 254, 205, 205, 0, 0, 205]
+    # The saver rounds: free up to rint(0.196 * 100) = 20, occupied from rint(0.65 * 100) = 65.
+    assert np.asarray(Image.open(pgm))[0].tolist() == [254, 254, 254, 205, 0, 0, 205]
+
+
+def test_exponent_numbers_and_mode_case_read_as_nav2_reads_them(tmp_path):
+    grid = OccupancyGrid(np.array([[0, 100], [100, 0]], dtype=np.int8), 5e-2, (1e-05, -3e10, 0.0))
+    yaml_path, _ = save_ros_map(grid, tmp_path / "tiny.yaml")
+    assert "1e-05" in yaml_path.read_text()  # Python's repr, which YAML 1.1 would read as text
+    again = load_ros_map(yaml_path)
+    assert again.origin == grid.origin and again.resolution == 0.05
+    trinary = load_ros_map(write_map(tmp_path, [[0, 255]], mode="Trinary"))
+    assert trinary.data.tolist() == [[100, 0]]
 
 
 @pytest.mark.parametrize("text, words", [

@@ -13,7 +13,7 @@ from pathlib import Path
 from drlplan import __version__
 from drlplan.errors import InputError
 
-MAP_HELP = "a .yaml (ROS/Nav2), .map (MovingAI), TPCAP .csv, .png/.pgm image, or builtin:NAME[:SEED]"
+MAP_HELP = "a .yaml (ROS/Nav2), .map (MovingAI), TPCAP .csv, .png/.pgm image, scenario .json, or builtin:NAME[:SEED]"
 DEFAULT_SCENARIO, DEFAULT_SEED = "pocket", 1
 
 
@@ -285,6 +285,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the output was piped into e.g. `head`, which has closed it
         sys.stderr.close()
         return 0
+    except OSError as exc:  # an output that cannot be written (inputs are read with their own messages)
+        target = exc.filename2 or exc.filename or 'the output'  # a rename names the target second
+        print(f"drlplan: error: cannot write {target}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

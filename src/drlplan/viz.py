@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from drlplan.errors import InputError  # noqa: E402
 from drlplan.world.grid import OccupancyGrid  # noqa: E402
 
 # Occupancy shown as in RViz's "map" scheme: free light, occupied dark, unknown mid grey.
@@ -59,6 +60,10 @@ def _save(fig, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
+    formats = fig.canvas.get_supported_filetypes()
+    if out.suffix.lower().lstrip(".") not in formats:
+        plt.close(fig)
+        raise InputError(f"{out}: pictures are written as {', '.join('.' + f for f in sorted(formats))}")
     fig.savefig(out)
     plt.close(fig)
     return out

@@ -51,10 +51,14 @@ def write_json_atomic(doc: dict, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(_clean(doc), fh, indent=1)
-        fh.write("\n")
-    os.replace(tmp, out)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(_clean(doc), fh, indent=1)
+            fh.write("\n")
+        os.replace(tmp, out)
+    except BaseException:
+        os.unlink(tmp)  # e.g. ``out`` is a folder: leave nothing behind
+        raise
     return out
 
 

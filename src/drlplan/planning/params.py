@@ -16,6 +16,8 @@ from drlplan.errors import InputError
 from drlplan.io.files import read_yaml
 
 MOTION_MODELS = ("REEDS_SHEPP", "DUBIN")
+#: ``max_iterations`` of a parameter file that asks for no limit (Nav2: a value <= 0).
+UNLIMITED_ITERATIONS = 2**62
 
 #: Nav2 GridBased keys that configure things outside our model (costmaps, plugins, ROS); read and skipped.
 NAV2_IGNORED = frozenset({
@@ -176,6 +178,8 @@ def params_from_mapping(doc: dict, where: str) -> PlannerParams:
                  "bridge_retry_interval", "trapped_refinement"):
         if isinstance(values.get(name), float) and values[name].is_integer():
             values[name] = int(values[name])
+    if isinstance(values.get("max_iterations"), int) and values["max_iterations"] <= 0:
+        values["max_iterations"] = UNLIMITED_ITERATIONS  # Nav2 reads max_iterations <= 0 as no limit
     try:
         return PlannerParams(**values)
     except InputError as exc:

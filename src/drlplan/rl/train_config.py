@@ -8,7 +8,6 @@ converted to the field's type (``true``/``false``, numbers, ``[256, 256]`` lists
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 import yaml
 
 from drlplan.errors import InputError
+from drlplan.io.files import parse_yaml
 from drlplan.rl.config import SimConfig
 
 
@@ -139,7 +139,7 @@ class TrainConfig:
         if path is not None:
             path = Path(path)
             try:
-                values = yaml.load(path.read_text(), Loader=_Loader) or {}
+                values = parse_yaml(path.read_text()) or {}
             except OSError as exc:
                 raise InputError(f"train config {path}: cannot read ({exc.strerror})") from None
             except yaml.YAMLError as exc:
@@ -176,21 +176,9 @@ class TrainConfig:
         return replace(self, **changes) if changes else self
 
 
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, reading exponent floats without a decimal point (``1e-3``) as numbers, as YAML
-    1.2 does, rather than as text."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?"
-               r"|\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
-    list("-+0123456789."))
-
-
 def _parse_value(key: str, text: str) -> Any:
     try:
-        return yaml.load(text, Loader=_Loader)
+        return parse_yaml(text)
     except yaml.YAMLError:
         raise InputError(f"--set {key}: cannot read the value {text!r}") from None
 

@@ -1,5 +1,5 @@
 """One entry point for every map source: ``load_map("file.yaml" | "file.map" | "Case1.csv" | "img.png" |
-"builtin:NAME[:SEED]")``."""
+"scenario.json" | "builtin:NAME[:SEED]")``."""
 
 from __future__ import annotations
 
@@ -53,5 +53,9 @@ def load_map(spec: str | Path, resolution: float | None = None) -> OccupancyGrid
         return load_tpcap(path).grid(TPCAP_RESOLUTION if resolution is None else resolution)
     if suffix in IMAGE_SUFFIXES:
         return load_image_map(path, DEFAULT_IMAGE_RESOLUTION if resolution is None else resolution)
+    if suffix == ".json":
+        from drlplan.world.scenario_file import load_scenario  # it reads its map through this module
+
+        return load_scenario(path).grid
     raise InputError(f"{path}: unknown map type '{suffix or path.name}'; use .yaml, .map, a TPCAP .csv, "
-                     f"an image ({', '.join(IMAGE_SUFFIXES)}) or builtin:NAME[:SEED]")
+                     f"an image ({', '.join(IMAGE_SUFFIXES)}), a scenario .json or builtin:NAME[:SEED]")

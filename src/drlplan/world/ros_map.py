@@ -138,6 +138,7 @@ def load_ros_map(path: str | Path) -> OccupancyGrid:
     if negate not in (0, 1):
         raise InputError(f"{path}: 'negate' must be 0 or 1, got {negate!r}")
     mode = doc.get("mode", "trinary")
+    mode = mode.lower() if isinstance(mode, str) else mode  # Nav2 lower-cases it ("Trinary" is trinary)
     if mode not in MODES:
         raise InputError(f"{path}: 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
 
@@ -153,8 +154,8 @@ def load_ros_map(path: str | Path) -> OccupancyGrid:
 def save_ros_map(grid: OccupancyGrid, yaml_path: str | Path) -> tuple[Path, Path]:
     """Write ``grid`` as a trinary ROS map (``NAME.yaml`` + ``NAME.pgm``), as Nav2's map saver does.
 
-    Cells of at least 65 % are written as occupied, at most 19 % (``int(0.196 * 100)``) as free, the rest
-    and unknown cells as unknown. Returns the paths of the YAML and the image.
+    Cells of at least 65 % are written as occupied, at most 20 % (``rint(0.196 * 100)``, as the saver
+    rounds) as free, the rest and unknown cells as unknown. Returns the paths of the YAML and the image.
     """
     yaml_path = Path(yaml_path)
     if yaml_path.suffix not in (".yaml", ".yml"):
@@ -163,8 +164,8 @@ def save_ros_map(grid: OccupancyGrid, yaml_path: str | Path) -> tuple[Path, Path
     pgm_path = yaml_path.with_suffix(".pgm")
     data = grid.data.astype(np.int16)
     pixels = np.full(data.shape, 205, dtype=np.uint8)
-    pixels[(data >= 0) & (data <= int(SAVE_FREE_THRESH * 100))] = 254
-    pixels[data >= int(SAVE_OCCUPIED_THRESH * 100)] = 0
+    pixels[(data >= 0) & (data <= round(SAVE_FREE_THRESH * 100))] = 254
+    pixels[data >= round(SAVE_OCCUPIED_THRESH * 100)] = 0
     Image.fromarray(pixels[::-1]).save(pgm_path)
     x, y, yaw = grid.origin
     text = (f"image: {pgm_path.name}\nmode: trinary\nresolution: {grid.resolution!r}\n"
