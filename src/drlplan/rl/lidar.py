@@ -9,8 +9,7 @@ cells and the walk becomes the Amanatides-Woo cell traversal; the result is exac
 runs along a grid line (to within :data:`GRAZE` cells over its whole length: a heading of 0 or pi from a
 sensor on a cell boundary, as at many scenario starts) touches the cells on both sides of the line and is
 walked on both; without that tolerance, rounding in the last bit would decide whether such a beam sees a
-wall face it runs along. Beam ``k`` of ``B``
-points ``2 pi k / B`` counter-clockwise from the heading.
+wall face it runs along. Beam ``k`` of ``B`` points ``2 pi k / B`` counter-clockwise from the heading.
 
 :func:`reference_ranges` is the slow brute-force check: every ray against every obstacle square (slab test)
 and the border, in plain numpy.
