@@ -324,6 +324,31 @@ def test_a_goal_boxed_in_on_the_lattice_is_reached_on_a_finer_one(data_dir):
     assert not exact_collides_polygons(case.grid.polygons, case.vehicle, out.path[:, :3]).any()
 
 
+# A TPCAP-format case made for this test: a corridor tilted 30 degrees, 2 cm wider than the TPCAP car on each
+# side, then an open turn to the goal (start, goal, 3 polygons of 4 vertices).
+NARROW_TPCAP_CORRIDOR = ("2.5795743355154004,1.5320460983763773,0.5236,15.168014221832685,15.728213934400863,2.094"
+                         "3963267948966,3,4,4,4,-1.3800258816356947,0.39027242538465845,12.47637078369133,8.390289"
+                         "391186304,11.476368662966124,10.122338974352182,-2.3800280023609,2.1223220085505368,0.61"
+                         "09783407281898,-3.0582382946986044,14.467375006055214,4.941778671103041,13.4673728853300"
+                         "08,6.673828254268918,-0.38902377999701593,-1.3261887115327267,-0.38902377999701593,-1.32"
+                         "61887115327267,0.47700101158592306,-0.8261876511701237,-0.5140010900527557,0.89027348574"
+                         "72613,-1.3800258816356947,0.39027242538465845")
+
+
+@pytest.mark.parametrize("planner", [HybridAStar, TwoWayHybridAStar])
+def test_a_corridor_with_centimetres_to_spare_on_a_polygon_map_is_not_ruled_out(tmp_path, planner):
+    # The raster of a polygon map marks every cell a polygon touches: the heuristic's blocked cells must
+    # keep a wider margin there, or this corridor reads as closed at the start.
+    from drlplan.planning.problem import load_problem
+    from drlplan.world.collision import exact_collides_polygons
+
+    (tmp_path / "corridor.csv").write_text(NARROW_TPCAP_CORRIDOR + "\n")
+    case = load_problem(str(tmp_path / "corridor.csv"))
+    result = planner(case.grid, case.vehicle).plan(case.start, case.goal)
+    assert result.success, result.stats
+    assert not exact_collides_polygons(case.grid.polygons, case.vehicle, result.path[:, :3]).any()
+
+
 @pytest.mark.parametrize("name", ["pocket", "parking", "maze", "clutter"])
 def test_two_way_needs_fewer_expansions_in_a_pocket_and_solves_others(name):
     scn = make_scenario(name, 1)

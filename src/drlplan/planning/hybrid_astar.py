@@ -110,9 +110,12 @@ class HybridAStar:
                                          check_step=self.check_step)
         self.checker = FootprintChecker(grid, vehicle)
         # The 2D heuristic follows the footprint's centre, which keeps min(width, length) / 2 from obstacles:
-        # cells closer than that (less a cell, to stay conservative) are blocked for it.
+        # cells closer than that (less a cell, to stay conservative) are blocked for it. A map rasterised from
+        # polygons marks every cell a polygon touches, up to a cell diagonal beyond the outline the paths are
+        # checked against, so there the margin is 1.5 diagonals.
         self.centre_offset = 0.5 * (vehicle.front - vehicle.rear_overhang)
-        inscribed = 0.5 * min(vehicle.width, vehicle.length) - grid.resolution
+        slack = 1.5 * math.sqrt(2.0) if grid.polygons else 1.0
+        inscribed = 0.5 * min(vehicle.width, vehicle.length) - slack * grid.resolution
         blocked = grid.distance_field.distance < max(inscribed, 0.0) if inscribed > 0 else grid.obstacles
         # As Nav2 does by default, the wavefront runs on a grid twice as coarse; a coarse cell is blocked
         # only when all its cells are, so the heuristic never rules out a pose the search may reach.
