@@ -138,6 +138,18 @@ def test_outputs_that_cannot_be_written_exit_2_in_one_line(tmp_path, data_dir):
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # no half-written file left behind
 
 
+def test_a_partial_path_is_written_when_asked_for(tmp_path, data_dir):
+    params = tmp_path / "partial.yaml"
+    params.write_text("minimum_turning_radius: 100\nterminal_partial: true\n")  # no such turn fits the map
+    res = run("plan", "--map", data_dir / "ros/tb3_sandbox.yaml", "--start", "-2", "0.5", "0", "--goal", "2", "-0.5",
+              "0", "--params", params, "--max-time", "0.2", "--out", tmp_path / "p.json", "--csv", tmp_path / "p.csv")
+    assert res.returncode == 1 and "partial path" in res.stdout
+    doc = json.loads((tmp_path / "p.json").read_text())
+    assert doc["path"] == [] and len(doc["partial_path"]) > 1
+    rows = (tmp_path / "p.csv").read_text().splitlines()
+    assert rows[0] == "x,y,theta,direction" and len(rows) == len(doc["partial_path"]) + 1
+
+
 def test_map_verbs_read_a_scenario_json(tmp_path):
     assert run("demo", "--out", tmp_path).returncode == 0
     res = run("map", "info", tmp_path / "pocket_1.json")

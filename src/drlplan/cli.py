@@ -137,10 +137,11 @@ def cmd_plan(args) -> int:
     result = plan_problem(problem, args.planner, _planner_params(args), Path(args.out),
                           Path(args.plot) if args.plot else None)
     written = [args.out] + ([args.plot] if args.plot else [])
-    if args.csv and result.path is not None:
+    poses = result.path if result.path is not None else result.partial  # terminal_partial: the partial path
+    if args.csv and poses is not None:
         from drlplan.io.plan_file import write_path_csv
 
-        written.append(str(write_path_csv(result.path, args.csv)))
+        written.append(str(write_path_csv(poses, args.csv)) + (" (partial path)" if result.path is None else ""))
     print(_summary_line(result))
     print("wrote " + ", ".join(map(str, written)))
     return 0 if result.success else 1

@@ -26,9 +26,14 @@ def _clean(value):
     return value
 
 
+def _poses(path) -> list[list[float]]:
+    return [] if path is None else [[float(x), float(y), float(t), int(d)] for x, y, t, d in path]
+
+
 def plan_document(result, vehicle, start, goal, params=None) -> dict:
-    """The ``plan.json`` mapping of a planning result."""
-    path = [] if result.path is None else [[float(x), float(y), float(t), int(d)] for x, y, t, d in result.path]
+    """The ``plan.json`` mapping of a planning result (with ``partial_path`` when the search, stopped at a
+    limit with ``terminal_partial`` on, returned the way to the node closest to the goal)."""
+    path = _poses(result.path)
     doc = {
         "status": result.status,
         "planner": result.planner,
@@ -41,6 +46,8 @@ def plan_document(result, vehicle, start, goal, params=None) -> dict:
         "stats": result.stats,
         "candidates": [c.summary() for c in result.candidates],
     }
+    if result.partial is not None:
+        doc["partial_path"] = _poses(result.partial)
     if params is not None:
         doc["params"] = params.to_dict()
     return _clean(doc)
