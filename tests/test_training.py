@@ -323,13 +323,15 @@ def test_resume_keeps_a_best_policy_evaluated_after_the_last_checkpoint(tmp_path
 
 
 def test_smoke_training_success_rises(tmp_path):
-    """The easy task (open fields) is learned within a short serial run (deterministic: one thread)."""
+    """The easy task (open fields) is learned within a short serial run (deterministic: one thread, but the
+    numbers depend on the CPU: at 30,000 steps 2 of 5 seeds were still near 0 % on one machine, at the
+    config's 40,000 all of 7 seeds were at 66-95 %)."""
     run = tmp_path / "run"
-    config = write_config(tmp_path, total_steps=30_000, eval_every=10_000)
+    config = write_config(tmp_path, total_steps=40_000, eval_every=10_000)
     assert train_cli(["train", "--config", str(config), "--run-dir", str(run), "--no-progress"]) == 0
     state = load_checkpoint(run / "checkpoint.pt")
     evals = [h for h in state["history"] if "eval/success_rate" in h]
-    assert len(evals) == 3
+    assert len(evals) == 4
     assert evals[0]["eval/success_rate"] <= 0.2 and evals[-1]["eval/success_rate"] >= 0.6
     for name in ("config.yaml", "run.json", "summary.json", "policy.npz", "best_policy.npz", "training_curve.png"):
         assert (run / name).is_file()
