@@ -193,7 +193,7 @@ def test_plans_around_a_wall_and_certifies(planner):
 
 
 def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
-    scn = make_scenario("pocket", 2)
+    scn = make_scenario("parking", 2)
     result = TwoWayHybridAStar(scn.grid, scn.vehicle, max_candidates=5).plan(scn.start, scn.goal)
     assert result.success
     assert len(result.candidates) >= 2
@@ -202,7 +202,7 @@ def test_two_way_collects_several_distinct_candidates_and_returns_the_best():
 
 
 def test_a_candidate_the_checker_refuses_is_passed_over_for_the_next_best(monkeypatch):
-    scn = make_scenario("pocket", 2)
+    scn = make_scenario("parking", 2)
     planner = TwoWayHybridAStar(scn.grid, scn.vehicle, max_candidates=5, smooth_path=False)
     honest, refused = planner._certify, []
 
@@ -235,7 +235,7 @@ def _counting_certifier(planner, refuse_first=False):
 
 
 def test_smoothing_shortens_the_path_and_certifies_only_the_returned_one(monkeypatch):
-    scn = make_scenario("pocket", 2)
+    scn = make_scenario("parking", 2)
     raw = TwoWayHybridAStar(scn.grid, scn.vehicle, smooth_path=False).plan(scn.start, scn.goal)
     planner = TwoWayHybridAStar(scn.grid, scn.vehicle)
     certifier, seen = _counting_certifier(planner)
@@ -250,7 +250,7 @@ def test_smoothing_shortens_the_path_and_certifies_only_the_returned_one(monkeyp
 
 
 def test_a_smoothed_path_the_checker_refuses_falls_back_to_the_raw_one(monkeypatch):
-    scn = make_scenario("pocket", 2)
+    scn = make_scenario("parking", 2)
     raw = TwoWayHybridAStar(scn.grid, scn.vehicle, smooth_path=False).plan(scn.start, scn.goal)
     planner = TwoWayHybridAStar(scn.grid, scn.vehicle)
     certifier, seen = _counting_certifier(planner, refuse_first=True)
@@ -262,7 +262,7 @@ def test_a_smoothed_path_the_checker_refuses_falls_back_to_the_raw_one(monkeypat
 
 
 def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
-    scn = make_scenario("pocket", 2)
+    scn = make_scenario("pocket", 3)
     keep_going = TwoWayHybridAStar(scn.grid, scn.vehicle, candidate_gap_tolerance=0.0).plan(scn.start, scn.goal)
     stop = TwoWayHybridAStar(scn.grid, scn.vehicle, candidate_gap_tolerance=1e6).plan(scn.start, scn.goal)
     assert len(keep_going.candidates) >= 2 and len(stop.candidates) == 1
@@ -270,7 +270,7 @@ def test_candidate_collection_stops_once_the_best_is_within_the_gap_tolerance():
 
 
 def test_the_candidate_budget_is_wide_at_a_compressed_goal_and_narrow_at_an_open_one():
-    pocket, clutter = make_scenario("pocket", 3), make_scenario("clutter", 4)
+    pocket, clutter = make_scenario("pocket", 8), make_scenario("clutter", 4)
     wide = TwoWayHybridAStar(pocket.grid, pocket.vehicle).plan(pocket.start, pocket.goal)
     first = wide.stats["first_solution_expansions"]
     assert len(wide.candidates) >= 2 and wide.stats["expansions"] > 1.3 * first

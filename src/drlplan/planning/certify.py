@@ -1,9 +1,9 @@
 """Independent certification of a planned path: what every path must satisfy before it is called a success.
 
-The checks use nothing of the search: the exact footprint rectangle against the map's obstacle cells (or,
-for maps made of polygons, against the polygons themselves) and the map's border, the curvature of the arc
-between consecutive poses, pose spacing, heading continuity and agreement of the motion with the direction
-flags, and both end poses.
+The checks use nothing of the search: the exact footprint rectangle, swept along the arc between each two
+consecutive poses, against the map's obstacle cells (or, for maps made of polygons, against the polygons
+themselves) and the map's border; the curvature of those arcs, pose spacing, heading continuity and
+agreement of the motion with the direction flags; and both end poses.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ import numpy as np
 
 from drlplan.planning.metrics import (S_HEADING_ERROR, S_MAX_CURVATURE, S_MAX_SPACING, S_MOVING_FLIP,
                                       S_STILL_TURN, step_summary_nb)
-from drlplan.world.collision import exact_collides_cells, exact_collides_polygons
+from drlplan.world.collision import exact_hits, exact_inputs
 from drlplan.world.grid import OccupancyGrid
+from drlplan.world.sweep import path_sweep_hits
 
 CURVATURE_SLACK = 1e-6
 HEADING_SLACK = 1e-6  # rad: chord direction against the mean heading
@@ -66,17 +67,12 @@ def certify(path: np.ndarray, grid: OccupancyGrid, vehicle, start, goal, *, max_
     if steps[S_HEADING_ERROR] > HEADING_SLACK:
         fails.append(f"motion disagrees with heading or direction flags by {steps[S_HEADING_ERROR]:.2e} rad")
 
-    poses = path[:, :3]
-    if grid.polygons is not None:
-        xmin, xmax, ymin, ymax = grid.extent
-        hits = exact_collides_polygons(grid.polygons, vehicle, poses)
-        corners = vehicle.footprints(poses).reshape(-1, 2)
-        if corners[:, 0].min() <= xmin or corners[:, 0].max() >= xmax or corners[:, 1].min() <= ymin \
-                or corners[:, 1].max() >= ymax:
-            fails.append("footprint leaves the map")
-    else:
-        hits = exact_collides_cells(grid, vehicle, poses)
-    if hits.any():
-        fails.append(f"footprint collides at {int(hits.sum())} of {len(poses)} poses (first at row "
-                     f"{int(np.argmax(hits))})")
+    arrays, scalars = exact_inputs(grid, vehicle)
+    if exact_hits(arrays, scalars, path[:1])[0]:
+        fails.append("footprint collides at the first pose")
+    steps_hit = path_sweep_hits(arrays, scalars, path)
+    if steps_hit.any():
+        first = int(np.argmax(steps_hit))
+        fails.append(f"footprint collides (or leaves the map) on {int(steps_hit.sum())} of {len(steps_hit)} steps, "
+                     f"swept between the poses (first from row {first} to row {first + 1})")
     return Certificate(not fails, fails)

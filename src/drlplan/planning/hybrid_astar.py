@@ -348,7 +348,7 @@ class HybridAStar:
         return (state["nodes"], state["closed"], state["hkeys"], state["hvals"], state["tc"], state["gc"],
                 state["visited"][0], state["visited"][1], state["buckets"], state["bcount"],
                 state["field"].state, self.res2d, coll, cf, m.curvature, m.direction,
-                m.offsets, m.length, state["grid"], state["start"], state["goal"], self.radius,
+                m.offsets, m.probes, m.length, state["grid"], state["start"], state["goal"], self.radius,
                 self.params.allow_reverse, self.two_way, state["pr"], state["cand"], state["ctypes"],
                 state["clens"], CHUNK)
 

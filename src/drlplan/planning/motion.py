@@ -16,12 +16,18 @@ import numpy as np
 
 @dataclass(frozen=True)
 class MotionTable:
-    """Primitive curvatures, directions and the body-frame offsets of the poses checked along each one."""
+    """Primitive curvatures, directions and the body-frame offsets of the poses checked along each one.
+
+    A primitive is checked in S equal steps. ``offsets`` are the steps' ends. ``probes`` are the poses whose
+    footprint discs, with :func:`~drlplan.world.sweep.sweep_margin_nb` to spare, clear a whole step: the
+    middle of a turning step, the end of a straight one.
+    """
 
     curvature: np.ndarray  # (P,) 1/m
     direction: np.ndarray  # (P,) +1 forward, -1 reverse
     length: float  # m, arc length of every primitive
     offsets: np.ndarray  # (P, S, 3) dx, dy, dtheta of the S checked poses (the last one is the end)
+    probes: np.ndarray  # (P, S, 3) the same for each step's probe pose
 
     @property
     def count(self) -> int:
@@ -56,11 +62,14 @@ def build_motion_table(turning_radius: float, cell: float, bins: int, steering_b
     step = 0.5 * cell if check_step is None else check_step
     checks = max(1, math.ceil(length / step - 1e-9))
     kappa_max = 1.0 / turning_radius
-    curv, dirs, offs = [], [], []
+    curv, dirs, offs, probes = [], [], [], []
+    ends = np.arange(1, checks + 1)
     for direction in ((1.0, -1.0) if allow_reverse else (1.0,)):
         for k in range(-steering_bins, steering_bins + 1):
             kappa = kappa_max * k / steering_bins
             curv.append(kappa)
             dirs.append(direction)
-            offs.append(arc_offset(kappa, direction * length * np.arange(1, checks + 1) / checks))
-    return MotionTable(np.array(curv), np.array(dirs), length, np.ascontiguousarray(np.array(offs)))
+            offs.append(arc_offset(kappa, direction * length * ends / checks))
+            probes.append(arc_offset(kappa, direction * length * (ends - (0.5 if k else 0.0)) / checks))
+    return MotionTable(np.array(curv), np.array(dirs), length, np.ascontiguousarray(np.array(offs)),
+                       np.ascontiguousarray(np.array(probes)))

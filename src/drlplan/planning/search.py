@@ -29,7 +29,8 @@ from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
-from drlplan.world.collision import discs_clear_nb, exact_hit_nb, pose_clearance_nb
+from drlplan.world.collision import discs_clear_nb, pose_clearance_nb
+from drlplan.world.sweep import swept_hit_nb, sweep_margin_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 # NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
@@ -226,12 +227,14 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
         cost += pr[P_CUSP]
     if cost >= max_cost:
         return False, np.inf, n
-    # Collision check at poses at most ``step`` metres apart (segment i split into m_i equal parts), in
-    # bisection order over their sequence (the middle first, then the quarters, ...): the ends are free tree
-    # nodes, and a shot that collides (most do) mostly does so in between, which this order reaches soonest.
+    # Collision check in steps at most ``step`` metres long (segment i split into m_i equal parts), each
+    # cleared by its probe's discs or else by the exact swept test, in bisection order over their sequence
+    # (the middle first, then the quarters, ...): the ends are free tree nodes, and a shot that collides (most
+    # do) mostly does so in between, which this order reaches soonest.
     # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
     dist, discs = coll[0], coll[2]
+    reach, half_width = max(coll[3][0], coll[3][1]), coll[3][2]
     px, py, pth = ax, ay, ath
     count = 0
     for i in range(n):
@@ -251,9 +254,15 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
             while j > work[3, i]:
                 j -= int(work[3, i])
                 i += 1
-            qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (j / work[3, i]),
+            kappa, ds = types[i] / radius, lengths[i] * radius / work[3, i]
+            probe = j - 0.5 if types[i] != 0 else j  # the middle of a turning step, the end of a straight one
+            qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (probe / work[3, i]),
                                      radius)
-            if not discs_clear_nb(qx, qy, qth, dist, discs, cf) and exact_hit_nb(qx, qy, qth, coll, cf, corners):
+            if discs_clear_nb(qx, qy, qth, dist, discs, cf, sweep_margin_nb(kappa, ds, reach, half_width)):
+                continue
+            qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i],
+                                     lengths[i] * ((j - 1) / work[3, i]), radius)
+            if swept_hit_nb(qx, qy, qth, kappa, ds, coll, cf, corners):
                 return False, np.inf, n
         span //= 2
     return True, cost, n
@@ -407,8 +416,8 @@ def _bridge(t, i, nodes, buckets, bcount, prim_dir, grid, radius, reverse, pr, c
 
 @njit(cache=True)
 def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets, bcount, field, res2d, coll, cf,
-               prim_curv, prim_dir, prim_offs, prim_len, grid, start, goal, radius, reverse, two_way, pr,
-               cand, ctypes, clens, chunk):
+               prim_curv, prim_dir, prim_offs, prim_probes, prim_len, grid, start, goal, radius, reverse, two_way,
+               pr, cand, ctypes, clens, chunk):
     """Expand up to ``chunk`` nodes; see the module docstring. Returns RUNNING, DONE, EXHAUSTED or
     ITERATION_LIMIT."""
     ox, oy, cell, gw, gh, bins, bsize, bw, bh = grid
@@ -421,6 +430,8 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     best_j = np.empty(BUCKET_SLOTS, dtype=np.int64)
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
+    step_len = prim_len / prim_offs.shape[1]
+    reach, half_width = max(coll[3][0], coll[3][1]), coll[3][2]
     max_iter = pr[P_MAXITER]
     for _ in range(chunk):
         limit = max_iter
@@ -489,11 +500,19 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                 old = visited[nkey]
                 if closed[t, old] or nodes[t, old, NG] <= ng:
                     continue
+            # The primitive's steps, each cleared by its probe's discs or else by the exact swept test.
             hit = False
+            ds = sign * prim_dir[p] * step_len
+            extra = sweep_margin_nb(prim_curv[p], ds, reach, half_width)
             for q in range(last + 1):
-                qx, qy, qth = sign * prim_offs[p, q, 0], prim_offs[p, q, 1], sign * prim_offs[p, q, 2]
-                px, py, pth = x + c * qx - s * qy, y + s * qx + c * qy, th + qth
-                if not discs_clear_nb(px, py, pth, dist, discs, cf) and exact_hit_nb(px, py, pth, coll, cf, corners):
+                qx, qy, qth = sign * prim_probes[p, q, 0], prim_probes[p, q, 1], sign * prim_probes[p, q, 2]
+                if discs_clear_nb(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, dist, discs, cf, extra):
+                    continue
+                px, py, pth = x, y, th
+                if q > 0:
+                    qx, qy, qth = sign * prim_offs[p, q - 1, 0], prim_offs[p, q - 1, 1], sign * prim_offs[p, q - 1, 2]
+                    px, py, pth = x + c * qx - s * qy, y + s * qx + c * qy, th + qth
+                if swept_hit_nb(px, py, pth, prim_curv[p], ds, coll, cf, corners):
                     hit = True
                     break
             if hit:

@@ -45,15 +45,9 @@ class FootprintChecker:
         self.disc_offsets = np.array([-rear + seg * (k + 0.5) for k in range(n)])
         self.disc_radius = math.hypot(seg / 2, half_w)
         field = grid.distance_field
-        # Maps made of polygons are decided exactly against the polygons, not their (conservative) raster.
-        polygons = grid.polygons if grid.polygons else []
-        verts, offsets = pack_polygons(polygons)
         #: Arrays and scalars the compiled kernels take (see pose_collides_nb), in order.
-        self.arrays = (field.distance, np.ascontiguousarray(grid.obstacles), self.disc_offsets,
-                       np.array([front, rear, half_w]), verts, offsets, _bounds(verts, offsets),
-                       np.array(grid.extent))
-        self.scalars = (grid.resolution, grid.origin[0], grid.origin[1], field.margin, self.disc_radius,
-                        len(polygons) > 0)
+        self.arrays, self.scalars = _kernel_inputs(grid, np.array([front, rear, half_w]), field.distance,
+                                                   self.disc_offsets, field.margin, self.disc_radius)
 
     def collides(self, poses) -> np.ndarray:
         """Boolean per pose: True if the footprint (possibly) hits an obstacle or leaves the map."""
@@ -65,6 +59,23 @@ class FootprintChecker:
         out = np.empty(p.shape[0])
         for_each_clearance(p, self.arrays, self.scalars, out)
         return out
+
+
+def _kernel_inputs(grid: OccupancyGrid, geom: np.ndarray, distance: np.ndarray, disc_offsets: np.ndarray,
+                   margin: float, disc_radius: float) -> tuple[tuple, tuple]:
+    # Maps made of polygons are decided exactly against the polygons, not their (conservative) raster.
+    polygons = grid.polygons if grid.polygons else []
+    verts, offsets = pack_polygons(polygons)
+    arrays = (distance, np.ascontiguousarray(grid.obstacles), disc_offsets, geom, verts, offsets,
+              _bounds(verts, offsets), np.array(grid.extent))
+    return arrays, (grid.resolution, grid.origin[0], grid.origin[1], margin, disc_radius, len(polygons) > 0)
+
+
+def exact_inputs(grid: OccupancyGrid, vehicle, inflation: float = 0.0) -> tuple[tuple, tuple]:
+    """The ``(arrays, scalars)`` that :func:`exact_hit_nb` and the swept test take, without the distance
+    field and discs that only the fast test reads (those entries are empty)."""
+    geom = np.array([vehicle.front + inflation, vehicle.rear_overhang + inflation, vehicle.width / 2 + inflation])
+    return _kernel_inputs(grid, geom, np.zeros((1, 1)), np.zeros(1), 0.0, 0.0)
 
 
 def exact_collides_cells(grid: OccupancyGrid, vehicle, poses, inflation: float = 0.0) -> np.ndarray:
@@ -204,9 +215,25 @@ def exact_hit_nb(x, y, th, arrays, scalars, corners):
     return _rect_hits_cells(x, y, th, obstacles, res, ox, oy, geom, corners)
 
 
+@njit(cache=True)
+def _exact_hits(poses, arrays, scalars, out):
+    corners = np.empty((4, 2))
+    for i in range(poses.shape[0]):
+        out[i] = exact_hit_nb(poses[i, 0], poses[i, 1], poses[i, 2], arrays, scalars, corners)
+
+
+def exact_hits(arrays: tuple, scalars: tuple, poses) -> np.ndarray:
+    """:func:`exact_hit_nb` of each pose, with inputs from :func:`exact_inputs`: one boolean per pose."""
+    p = _as_poses(poses)
+    out = np.empty(p.shape[0], dtype=np.bool_)
+    _exact_hits(p, arrays, scalars, out)
+    return out
+
+
 @njit(cache=True, inline="always")
-def discs_clear_nb(x, y, th, dist, disc_off, scalars) -> bool:
-    """The fast test's first stage: True when the discs covering the footprint are all clear of obstacles.
+def discs_clear_nb(x, y, th, dist, disc_off, scalars, extra=0.0) -> bool:
+    """The fast test's first stage: True when the discs covering the footprint are all clear of obstacles
+    (by ``extra`` metres more, when given).
 
     Loops that test many poses call this with the two arrays it reads and :func:`exact_hit_nb` only when it
     cannot decide: in compiled code every array handed to an inlined helper costs an atomic reference count.
@@ -214,7 +241,7 @@ def discs_clear_nb(x, y, th, dist, disc_off, scalars) -> bool:
     res, ox, oy, margin, radius, _ = scalars
     c, s = math.cos(th), math.sin(th)
     for k in range(disc_off.shape[0]):
-        if _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin <= radius:
+        if _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin <= radius + extra:
             return False
     return True
 

@@ -1,0 +1,236 @@
+"""Exact collision test of the footprint swept along one step of a path: an arc driven at constant curvature.
+
+Testing sampled poses is not enough. Between two samples of a turn, the car's front corners bulge out of the
+union of the two sampled footprints. The depth is about ``front * dtheta * (R + w/2) / (R + w/2 + front)``,
+the first order in the heading change: 6 cm for the TPCAP car at 0.1 m spacing on its tightest turn.
+
+The test here is exact, because two polygons that are apart first touch where a vertex of one meets an edge
+of the other. While the car turns by ``dtheta`` about its turning centre, the footprint touches an obstacle
+at some moment exactly when one of three things happens:
+
+* it touches the obstacle at an end pose;
+* a footprint corner's circular path meets an obstacle edge;
+* an obstacle vertex's path in the car's frame meets a footprint edge. That path is the vertex turned by
+  ``-dtheta`` about the same centre, against the footprint at the start.
+
+Only edges on an obstacle's outline take part: on grids, those between an obstacle cell and a free one. A
+straight step moves the rectangle along its own long axis. So for steps shorter than the car, its swept area
+is just the union of the two end footprints.
+
+Shapes are closed, as in :mod:`drlplan.world.collision`. Touching counts, with a relative slack of
+:data:`SLACK` on the safe side. The map's border is an obstacle. The swept area's bounding box is exact: a
+rectangle's extreme point in any direction is a corner, so the box of the four corner arcs bounds it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlplan.world.collision import _corner_bounds, exact_hit_nb
+from drlplan.world.polygon import rectangle_corners
+
+SLACK = 1e-9  # relative tolerance of the arc-segment test, on the side of reporting a contact
+QUARTER_TURN = 0.5 * math.pi  # longest turn tested as one arc (the sector test needs less than half a turn)
+
+
+@njit(cache=True, inline="always")
+def _in_sector(sx, sy, ex, ey, sign, px, py, tol):
+    """Whether direction p lies within the turn from s to e (counter-clockwise if sign > 0, under pi)."""
+    return sign * (sx * py - sy * px) >= -tol and sign * (px * ey - py * ex) >= -tol
+
+
+@njit(cache=True, inline="always")
+def _arc_meets_segment(cx, cy, sx, sy, ex, ey, sign, ux, uy, vx, vy):
+    """Whether the arc about C from C + s to C + e (turning less than pi, counter-clockwise if sign > 0)
+    meets the closed segment UV."""
+    r2 = sx * sx + sy * sy
+    dx, dy = vx - ux, vy - uy
+    fx, fy = ux - cx, uy - cy
+    a = dx * dx + dy * dy
+    if a == 0.0:
+        return False  # a degenerate edge: its point is the end of a neighbouring edge
+    b = dx * fx + dy * fy
+    disc = b * b - a * (fx * fx + fy * fy - r2)
+    if disc < -SLACK * a * r2:
+        return False
+    root = math.sqrt(max(disc, 0.0))
+    tol = SLACK * r2
+    for k in range(2):
+        u = (-b - root) / a if k == 0 else (-b + root) / a
+        if -SLACK <= u <= 1.0 + SLACK and _in_sector(sx, sy, ex, ey, sign, fx + u * dx, fy + u * dy, tol):
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _edge_swept_hits(cx, cy, cosd, sind, sign, corners, ux, uy, vx, vy):
+    """Whether a footprint corner's path meets obstacle edge UV, or U's path (turned the other way) meets a
+    footprint edge. Called for every outline edge, this also covers every outline vertex once."""
+    for k in range(4):
+        sx, sy = corners[k, 0] - cx, corners[k, 1] - cy
+        if _arc_meets_segment(cx, cy, sx, sy, sx * cosd - sy * sind, sx * sind + sy * cosd, sign,
+                              ux, uy, vx, vy):
+            return True
+    sx, sy = ux - cx, uy - cy
+    ex, ey = sx * cosd + sy * sind, -sx * sind + sy * cosd
+    for k in range(4):
+        k2 = (k + 1) % 4
+        if _arc_meets_segment(cx, cy, sx, sy, ex, ey, -sign, corners[k, 0], corners[k, 1], corners[k2, 0],
+                              corners[k2, 1]):
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _arc_bounds(cx, cy, sx, sy, ex, ey, sign, xmin, xmax, ymin, ymax):
+    """(xmin, xmax, ymin, ymax) grown by the arc about C from C + s to C + e."""
+    r = math.sqrt(sx * sx + sy * sy)
+    xmin, xmax = min(xmin, cx + min(sx, ex)), max(xmax, cx + max(sx, ex))
+    ymin, ymax = min(ymin, cy + min(sy, ey)), max(ymax, cy + max(sy, ey))
+    if _in_sector(sx, sy, ex, ey, sign, r, 0.0, 0.0):
+        xmax = max(xmax, cx + r)
+    if _in_sector(sx, sy, ex, ey, sign, -r, 0.0, 0.0):
+        xmin = min(xmin, cx - r)
+    if _in_sector(sx, sy, ex, ey, sign, 0.0, r, 0.0):
+        ymax = max(ymax, cy + r)
+    if _in_sector(sx, sy, ex, ey, sign, 0.0, -r, 0.0):
+        ymin = min(ymin, cy - r)
+    return xmin, xmax, ymin, ymax
+
+
+@njit(cache=True, inline="always")
+def _end_pose(x, y, th, kappa, ds):
+    if kappa == 0.0:
+        return x + ds * math.cos(th), y + ds * math.sin(th), th
+    turn = kappa * ds
+    chord = 2.0 * math.sin(0.5 * turn) / kappa
+    return x + chord * math.cos(th + 0.5 * turn), y + chord * math.sin(th + 0.5 * turn), th + turn
+
+
+@njit(cache=True)
+def _turn_hits(x, y, th, kappa, ds, arrays, scalars, corners):
+    """Whether the footprint touches an obstacle strictly between the ends of one turn of less than pi."""
+    _, obstacles, _, geom, verts, offsets, bounds, extent = arrays
+    res, ox, oy, _, _, use_polygons = scalars
+    turn = kappa * ds
+    cosd, sind, sign = math.cos(turn), math.sin(turn), 1.0 if turn > 0.0 else -1.0
+    cx, cy = x - math.sin(th) / kappa, y + math.cos(th) / kappa
+    rectangle_corners(x, y, th, geom[0], geom[1], geom[2], corners)
+    xmin, xmax, ymin, ymax = _corner_bounds(corners)
+    for k in range(4):
+        sx, sy = corners[k, 0] - cx, corners[k, 1] - cy
+        xmin, xmax, ymin, ymax = _arc_bounds(cx, cy, sx, sy, sx * cosd - sy * sind, sx * sind + sy * cosd, sign,
+                                             xmin, xmax, ymin, ymax)
+    if use_polygons:
+        if xmin <= extent[0] or xmax >= extent[1] or ymin <= extent[2] or ymax >= extent[3]:
+            return True
+        for m in range(offsets.shape[0] - 1):
+            if bounds[m, 0] > xmax or bounds[m, 2] < xmin or bounds[m, 1] > ymax or bounds[m, 3] < ymin:
+                continue
+            start, end = offsets[m], offsets[m + 1]
+            j = end - 1
+            for i in range(start, end):
+                if _edge_swept_hits(cx, cy, cosd, sind, sign, corners, verts[j, 0], verts[j, 1], verts[i, 0],
+                                    verts[i, 1]):
+                    return True
+                j = i
+        return False
+    h, w = obstacles.shape
+    if xmin <= ox or ymin <= oy or xmax >= ox + w * res or ymax >= oy + h * res:
+        return True
+    c0, c1 = int(math.floor((xmin - ox) / res)), int(math.floor((xmax - ox) / res))
+    r0, r1 = int(math.floor((ymin - oy) / res)), int(math.floor((ymax - oy) / res))
+    for r in range(r0, r1 + 1):
+        y0, y1 = oy + r * res, oy + (r + 1) * res
+        for col in range(c0, c1 + 1):
+            if not obstacles[r, col]:
+                continue
+            x0, x1 = ox + col * res, ox + (col + 1) * res
+            # The square's edges counter-clockwise, each only where the neighbour across it is free.
+            if (r == 0 or not obstacles[r - 1, col]) and _edge_swept_hits(cx, cy, cosd, sind, sign, corners,
+                                                                          x0, y0, x1, y0):
+                return True
+            if (col == w - 1 or not obstacles[r, col + 1]) and _edge_swept_hits(cx, cy, cosd, sind, sign, corners,
+                                                                                x1, y0, x1, y1):
+                return True
+            if (r == h - 1 or not obstacles[r + 1, col]) and _edge_swept_hits(cx, cy, cosd, sind, sign, corners,
+                                                                              x1, y1, x0, y1):
+                return True
+            if (col == 0 or not obstacles[r, col - 1]) and _edge_swept_hits(cx, cy, cosd, sind, sign, corners,
+                                                                            x0, y1, x0, y0):
+                return True
+    return False
+
+
+@njit(cache=True)
+def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
+    """Whether the footprint touches an obstacle, or leaves the map, on the way from pose (x, y, th) along
+    signed arc length ``ds`` at curvature ``kappa``, its end pose included.
+
+    The start pose itself is not tested: a caller walking a path has tested it as the previous step's end.
+    ``arrays`` and ``scalars`` are a :class:`~drlplan.world.collision.FootprintChecker`'s; ``corners`` is a
+    (4, 2) scratch array.
+    """
+    geom = arrays[3]
+    if kappa == 0.0 or ds == 0.0:
+        # Straight: the rectangle slides along its own axis, so pieces no longer than the car sweep the union
+        # of their end footprints.
+        pieces = max(1, int(math.ceil(abs(ds) / (geom[0] + geom[1]))))
+    else:
+        pieces = max(1, int(math.ceil(abs(kappa * ds) / QUARTER_TURN)))
+    step = ds / pieces
+    for _ in range(pieces):
+        if kappa != 0.0 and step != 0.0 and _turn_hits(x, y, th, kappa, step, arrays, scalars, corners):
+            return True
+        x, y, th = _end_pose(x, y, th, kappa, step)
+        if exact_hit_nb(x, y, th, arrays, scalars, corners):
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def sweep_margin_nb(kappa, ds, reach, half_width) -> float:
+    """How far any point of the footprint moves in half a step of ``ds`` at ``kappa`` (0 on a straight);
+    ``reach`` is the larger of the footprint's front and rear extents from the rear axle.
+
+    A disc test at the step's middle pose with this much extra clearance clears the whole step. Every
+    footprint point stays that close to where it is at the middle.
+    """
+    if kappa == 0.0:
+        return 0.0
+    far = math.hypot(reach, 1.0 / abs(kappa) + half_width)  # the farthest corner from the turning centre
+    return 0.5 * far * abs(kappa * ds)
+
+
+@njit(cache=True)
+def _path_sweep_hits(path, arrays, scalars, out):
+    corners = np.empty((4, 2))
+    for i in range(path.shape[0] - 1):
+        x0, y0, th0 = path[i, 0], path[i, 1], path[i, 2]
+        dx, dy = path[i + 1, 0] - x0, path[i + 1, 1] - y0
+        chord = math.hypot(dx, dy)
+        turn = (path[i + 1, 2] - th0 + math.pi) % (2.0 * math.pi) - math.pi
+        if chord == 0.0:  # a cusp's repeated pose, or a turn on the spot (which certification refuses)
+            out[i] = exact_hit_nb(path[i + 1, 0], path[i + 1, 1], path[i + 1, 2], arrays, scalars, corners)
+            continue
+        half = 0.5 * turn
+        arc = chord if half == 0.0 else chord * half / math.sin(half)
+        ds = arc if dx * math.cos(th0 + half) + dy * math.sin(th0 + half) >= 0.0 else -arc
+        out[i] = swept_hit_nb(x0, y0, th0, turn / ds, ds, arrays, scalars, corners)
+
+
+def path_sweep_hits(arrays: tuple, scalars: tuple, path: np.ndarray) -> np.ndarray:
+    """Per step of ``path`` (N, >=3): True where the footprint, swept along the circular arc that leaves the
+    first row's pose along its heading and reaches the second row, touches an obstacle or leaves the map.
+
+    ``arrays`` and ``scalars`` come from :func:`~drlplan.world.collision.exact_inputs` (or a
+    :class:`~drlplan.world.collision.FootprintChecker`). Returns ``(N - 1,)`` booleans. Each step includes its
+    end pose but not its start, so test the first row on its own.
+    """
+    path = np.ascontiguousarray(np.asarray(path, dtype=np.float64)[:, :3])
+    out = np.zeros(max(path.shape[0] - 1, 0), dtype=np.bool_)
+    _path_sweep_hits(path, arrays, scalars, out)
+    return out
