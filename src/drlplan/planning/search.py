@@ -30,7 +30,7 @@ from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import discs_clear_nb, pose_clearance_nb
-from drlplan.world.sweep import swept_hit_nb, sweep_margin_nb
+from drlplan.world.sweep import swept_hit_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 # NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
@@ -234,7 +234,6 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
     # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
     dist, discs = coll[0], coll[2]
-    reach, half_width = max(coll[3][0], coll[3][1]), coll[3][2]
     px, py, pth = ax, ay, ath
     count = 0
     for i in range(n):
@@ -258,7 +257,8 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
             probe = j - 0.5 if types[i] != 0 else j  # the middle of a turning step, the end of a straight one
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (probe / work[3, i]),
                                      radius)
-            if discs_clear_nb(qx, qy, qth, dist, discs, cf, sweep_margin_nb(kappa, ds, reach, half_width)):
+            half = 0.5 * abs(ds) if types[i] != 0 else 0.0
+            if discs_clear_nb(qx, qy, qth, dist, discs, cf, half / radius, half):
                 continue
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i],
                                      lengths[i] * ((j - 1) / work[3, i]), radius)
@@ -431,7 +431,6 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
     step_len = prim_len / prim_offs.shape[1]
-    reach, half_width = max(coll[3][0], coll[3][1]), coll[3][2]
     max_iter = pr[P_MAXITER]
     for _ in range(chunk):
         limit = max_iter
@@ -503,10 +502,12 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             # The primitive's steps, each cleared by its probe's discs or else by the exact swept test.
             hit = False
             ds = sign * prim_dir[p] * step_len
-            extra = sweep_margin_nb(prim_curv[p], ds, reach, half_width)
+            half_turn, half_travel = (0.5 * abs(prim_curv[p]) * step_len, 0.5 * step_len) if prim_curv[p] != 0.0 \
+                else (0.0, 0.0)
             for q in range(last + 1):
                 qx, qy, qth = sign * prim_probes[p, q, 0], prim_probes[p, q, 1], sign * prim_probes[p, q, 2]
-                if discs_clear_nb(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, dist, discs, cf, extra):
+                if discs_clear_nb(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, dist, discs, cf, half_turn,
+                                  half_travel):
                     continue
                 px, py, pth = x, y, th
                 if q > 0:

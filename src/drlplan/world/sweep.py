@@ -183,26 +183,14 @@ def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
         pieces = max(1, int(math.ceil(abs(kappa * ds) / QUARTER_TURN)))
     step = ds / pieces
     for _ in range(pieces):
+        # The end pose first: near obstacles it is the cheaper test and the one that most often hits.
+        x1, y1, th1 = _end_pose(x, y, th, kappa, step)
+        if exact_hit_nb(x1, y1, th1, arrays, scalars, corners):
+            return True
         if kappa != 0.0 and step != 0.0 and _turn_hits(x, y, th, kappa, step, arrays, scalars, corners):
             return True
-        x, y, th = _end_pose(x, y, th, kappa, step)
-        if exact_hit_nb(x, y, th, arrays, scalars, corners):
-            return True
+        x, y, th = x1, y1, th1
     return False
-
-
-@njit(cache=True, inline="always")
-def sweep_margin_nb(kappa, ds, reach, half_width) -> float:
-    """How far any point of the footprint moves in half a step of ``ds`` at ``kappa`` (0 on a straight);
-    ``reach`` is the larger of the footprint's front and rear extents from the rear axle.
-
-    A disc test at the step's middle pose with this much extra clearance clears the whole step. Every
-    footprint point stays that close to where it is at the middle.
-    """
-    if kappa == 0.0:
-        return 0.0
-    far = math.hypot(reach, 1.0 / abs(kappa) + half_width)  # the farthest corner from the turning centre
-    return 0.5 * far * abs(kappa * ds)
 
 
 @njit(cache=True)
