@@ -138,6 +138,23 @@ def test_outputs_that_cannot_be_written_exit_2_in_one_line(tmp_path, data_dir):
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # no half-written file left behind
 
 
+def test_plan_json_of_a_recentred_tpcap_case_gives_the_offset_back_to_the_file(tmp_path, data_dir):
+    from drlplan.world.tpcap import load_tpcap
+
+    for name in ("Case14", "Case1"):
+        out = tmp_path / f"{name}.json"
+        res = run("plan", "--map", data_dir / f"tpcap/{name}.csv", "--out", out)
+        assert res.returncode == 0, res.stderr
+        doc = json.loads(out.read_text())
+        assert doc["frame_offset"] == list(load_tpcap(data_dir / f"tpcap/{name}.csv").offset)
+    assert doc["frame_offset"] == [0, 0]
+    far = json.loads((tmp_path / "Case14.json").read_text())
+    assert far["frame_offset"] == [4508927529, -5511483895]
+    # the file's own start, as TPCAP gives it, is the first pose plus the offset
+    fields = (data_dir / "tpcap/Case14.csv").read_text().strip().split(",")
+    assert far["path"][0][0] + far["frame_offset"][0] == pytest.approx(float(fields[0]), abs=1e-5)
+
+
 def test_a_partial_path_is_written_when_asked_for(tmp_path, data_dir):
     params = tmp_path / "partial.yaml"
     params.write_text("minimum_turning_radius: 100\nterminal_partial: true\n")  # no such turn fits the map

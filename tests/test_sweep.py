@@ -14,7 +14,7 @@ from drlplan.planning.certify import certify
 from drlplan.planning.hybrid_astar import HybridAStar
 from drlplan.planning.motion import arc_offset
 from drlplan.vehicle import get_vehicle
-from drlplan.world.collision import FootprintChecker, exact_collides_cells, exact_inputs
+from drlplan.world.collision import FootprintChecker, exact_collides_cells, exact_inputs, sweep_allowance_nb
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import make_scenario
 from drlplan.world.sweep import path_sweep_hits
@@ -109,14 +109,13 @@ def test_the_map_border_counts_along_the_sweep():
     assert not path_sweep_hits(*inputs, poses[[0, -1]])[0]
 
 
-def test_a_disc_centre_stays_within_the_sweep_allowance_of_the_middle_pose():
-    """discs_clear_nb's allowance: a disc centre at d along the axis moves at most hypot(d * half_turn,
-    half_travel) from where it is at the step's middle."""
+def test_the_disc_centres_stay_within_the_sweep_allowance_of_the_middle_pose():
     rng = np.random.default_rng(3)
     grid = OccupancyGrid(np.zeros((10, 10), dtype=np.int8), 1.0)
     for name in ("default", "tpcap", "pythonrobotics"):
         car = get_vehicle(name)
         offsets = FootprintChecker(grid, car).disc_offsets
+        reach = np.abs(offsets).max()
         for _ in range(50):
             kappa = rng.uniform(-1, 1) / car.min_turning_radius
             ds = rng.uniform(-0.3, 0.3)
@@ -125,7 +124,7 @@ def test_a_disc_centre_stays_within_the_sweep_allowance_of_the_middle_pose():
             for d in offsets:
                 centres = poses[:, :2] + d * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
                 moved = np.linalg.norm(centres - (mid[:2] + d * np.array([np.cos(mid[2]), np.sin(mid[2])])), axis=1)
-                assert moved.max() <= math.hypot(d * abs(kappa * ds) / 2, abs(ds) / 2) + 1e-12
+                assert moved.max() <= sweep_allowance_nb(kappa, ds, reach) + 1e-12
 
 
 def test_certificate_refuses_a_turn_that_clips_an_obstacle_between_two_free_poses():

@@ -102,7 +102,8 @@ def plan_problem(problem, planner: str, params, out_json: Path | None, plot: Pat
     if warm:
         result = search.plan(problem.start, problem.goal)
     if out_json is not None:
-        write_json_atomic(plan_document(result, problem.vehicle, problem.start, problem.goal, params), out_json)
+        write_json_atomic(plan_document(result, problem.vehicle, problem.start, problem.goal, params,
+                                        problem.offset), out_json)
     if plot is not None:
         m = result.metrics
         title = (f"{problem.name}: {planner} {result.status}" + (

@@ -30,13 +30,17 @@ def _poses(path) -> list[list[float]]:
     return [] if path is None else [[float(x), float(y), float(t), int(d)] for x, y, t, d in path]
 
 
-def plan_document(result, vehicle, start, goal, params=None) -> dict:
+def plan_document(result, vehicle, start, goal, params=None, offset=(0, 0)) -> dict:
     """The ``plan.json`` mapping of a planning result (with ``partial_path`` when the search, stopped at a
-    limit with ``terminal_partial`` on, returned the way to the node closest to the goal)."""
+    limit with ``terminal_partial`` on, returned the way to the node closest to the goal).
+
+    Poses are in the planner's frame; ``frame_offset`` (added to x and y) turns them into the source
+    file's coordinates, for a far-away TPCAP case that was recentred."""
     path = _poses(result.path)
     doc = {
         "status": result.status,
         "planner": result.planner,
+        "frame_offset": [int(offset[0]), int(offset[1])],
         "start": list(start),
         "goal": list(goal),
         "vehicle": {k: vehicle.to_dict()[k] for k in ("name", "wheelbase", "length", "width", "rear_overhang",

@@ -19,7 +19,7 @@ class MotionTable:
     """Primitive curvatures, directions and the body-frame offsets of the poses checked along each one.
 
     A primitive is checked in S equal steps. ``offsets`` are the steps' ends. ``probes`` are the poses whose
-    footprint discs, with the step's sweep to spare (see :func:`~drlplan.world.collision.discs_clear_nb`),
+    footprint discs, with the step's sweep to spare (see :func:`~drlplan.world.collision.sweep_allowance_nb`),
     clear a whole step: the middle of a turning step, the end of a straight one.
     """
 

@@ -14,13 +14,15 @@ from drlplan.world.loader import BUILTIN_PREFIX, load_map, parse_builtin
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything a planner needs."""
+    """Everything a planner needs. ``offset`` is what to add to x and y to get the source file's own
+    coordinates (a far-away TPCAP case is recentred; otherwise zero)."""
 
     name: str
     grid: OccupancyGrid
     vehicle: Vehicle
     start: tuple[float, float, float] | None
     goal: tuple[float, float, float] | None
+    offset: tuple[int, int] = (0, 0)
 
 
 def load_problem(map_spec: str, *, start=None, goal=None, vehicle: str | None = None,
@@ -44,7 +46,7 @@ def load_problem(map_spec: str, *, start=None, goal=None, vehicle: str | None = 
 
         case = load_tpcap(spec)
         grid = case.grid(resolution or DEFAULT_RESOLUTION)
-        base = Problem(case.name, grid, get_vehicle("tpcap"), case.start, case.goal)
+        base = Problem(case.name, grid, get_vehicle("tpcap"), case.start, case.goal, case.offset)
     else:
         base = Problem(Path(spec).stem, load_map(spec, resolution), get_vehicle("default"), None, None)
     car = get_vehicle(vehicle) if vehicle else base.vehicle
@@ -53,4 +55,4 @@ def load_problem(map_spec: str, *, start=None, goal=None, vehicle: str | None = 
     if s is None or g is None:
         missing = "--start" if s is None else "--goal"
         raise InputError(f"{spec}: this map carries no {missing[2:]} pose; give {missing} X Y THETA")
-    return Problem(base.name, base.grid, car, s, g)
+    return Problem(base.name, base.grid, car, s, g, base.offset)

@@ -29,8 +29,8 @@ from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
-from drlplan.world.collision import discs_clear_nb, pose_clearance_nb
-from drlplan.world.sweep import swept_hit_nb
+from drlplan.world.collision import discs_clear_nb, pose_clearance_nb, sweep_allowance_nb
+from drlplan.world.sweep import halves_clear_nb, swept_hit_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 # NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
@@ -234,6 +234,7 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
     # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
     dist, discs = coll[0], coll[2]
+    reach = max(abs(discs[0]), abs(discs[discs.shape[0] - 1]))  # disc offsets ascend
     px, py, pth = ax, ay, ath
     count = 0
     for i in range(n):
@@ -257,11 +258,12 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
             probe = j - 0.5 if types[i] != 0 else j  # the middle of a turning step, the end of a straight one
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (probe / work[3, i]),
                                      radius)
-            half = 0.5 * abs(ds) if types[i] != 0 else 0.0
-            if discs_clear_nb(qx, qy, qth, dist, discs, cf, half / radius, half):
+            if discs_clear_nb(qx, qy, qth, dist, discs, cf, sweep_allowance_nb(kappa, ds, reach)):
                 continue
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i],
                                      lengths[i] * ((j - 1) / work[3, i]), radius)
+            if types[i] != 0 and halves_clear_nb(qx, qy, qth, kappa, ds, dist, discs, cf, reach):
+                continue
             if swept_hit_nb(qx, qy, qth, kappa, ds, coll, cf, corners):
                 return False, np.inf, n
         span //= 2
@@ -431,6 +433,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
     step_len = prim_len / prim_offs.shape[1]
+    reach = max(abs(discs[0]), abs(discs[discs.shape[0] - 1]))  # disc offsets ascend
     max_iter = pr[P_MAXITER]
     for _ in range(chunk):
         limit = max_iter
@@ -502,17 +505,17 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
             # The primitive's steps, each cleared by its probe's discs or else by the exact swept test.
             hit = False
             ds = sign * prim_dir[p] * step_len
-            half_turn, half_travel = (0.5 * abs(prim_curv[p]) * step_len, 0.5 * step_len) if prim_curv[p] != 0.0 \
-                else (0.0, 0.0)
+            extra = sweep_allowance_nb(prim_curv[p], ds, reach)
             for q in range(last + 1):
                 qx, qy, qth = sign * prim_probes[p, q, 0], prim_probes[p, q, 1], sign * prim_probes[p, q, 2]
-                if discs_clear_nb(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, dist, discs, cf, half_turn,
-                                  half_travel):
+                if discs_clear_nb(x + c * qx - s * qy, y + s * qx + c * qy, th + qth, dist, discs, cf, extra):
                     continue
                 px, py, pth = x, y, th
                 if q > 0:
                     qx, qy, qth = sign * prim_offs[p, q - 1, 0], prim_offs[p, q - 1, 1], sign * prim_offs[p, q - 1, 2]
                     px, py, pth = x + c * qx - s * qy, y + s * qx + c * qy, th + qth
+                if prim_curv[p] != 0.0 and halves_clear_nb(px, py, pth, prim_curv[p], ds, dist, discs, cf, reach):
+                    continue
                 if swept_hit_nb(px, py, pth, prim_curv[p], ds, coll, cf, corners):
                     hit = True
                     break

@@ -231,13 +231,9 @@ def exact_hits(arrays: tuple, scalars: tuple, poses) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def discs_clear_nb(x, y, th, dist, disc_off, scalars, half_turn=0.0, half_travel=0.0) -> bool:
-    """The fast test's first stage: True when the discs covering the footprint are all clear of obstacles.
-
-    With ``half_turn`` and ``half_travel`` (half a step's heading change and rear-axle arc length, both
-    absolute) at the step's middle pose, True clears the whole step: a disc centre at ``d`` along the axis
-    is then never farther than ``hypot(d * half_turn, half_travel)`` from where it is at the middle, since
-    it turns about the turning centre at distance ``hypot(d, R)``.
+def discs_clear_nb(x, y, th, dist, disc_off, scalars, extra=0.0) -> bool:
+    """The fast test's first stage: True when the discs covering the footprint are all clear of obstacles,
+    by ``extra`` metres more when given (see :func:`sweep_allowance_nb`).
 
     Loops that test many poses call this with the two arrays it reads and :func:`exact_hit_nb` only when it
     cannot decide: in compiled code every array handed to an inlined helper costs an atomic reference count.
@@ -245,10 +241,22 @@ def discs_clear_nb(x, y, th, dist, disc_off, scalars, half_turn=0.0, half_travel
     res, ox, oy, margin, radius, _ = scalars
     c, s = math.cos(th), math.sin(th)
     for k in range(disc_off.shape[0]):
-        extra = math.hypot(disc_off[k] * half_turn, half_travel)
         if _lookup_one(dist, res, ox, oy, x + c * disc_off[k], y + s * disc_off[k]) - margin <= radius + extra:
             return False
     return True
+
+
+@njit(cache=True, inline="always")
+def sweep_allowance_nb(kappa, ds, reach) -> float:
+    """The extra clearance with which discs tested at the middle pose of a step (signed arc length ``ds``
+    at curvature ``kappa``) clear the whole step; ``reach`` is the largest disc offset along the axis.
+
+    A disc centre at ``d`` turns about the turning centre at distance ``hypot(d, R)``, so in half a step it
+    moves at most ``hypot(d * half_turn, half_travel)``. A straight step has none: test its end instead.
+    """
+    if kappa == 0.0:
+        return 0.0
+    return 0.5 * math.hypot(reach * kappa * ds, ds)
 
 
 @njit(cache=True, inline="always")

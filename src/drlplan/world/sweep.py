@@ -29,10 +29,13 @@ import math
 import numpy as np
 from numba import njit
 
-from drlplan.world.collision import _corner_bounds, exact_hit_nb
+from drlplan.world.collision import _corner_bounds, discs_clear_nb, exact_hit_nb, sweep_allowance_nb
 from drlplan.world.polygon import rectangle_corners
 
 SLACK = 1e-9  # relative tolerance of the arc-segment test, on the side of reporting a contact
+# A step turning less (rad) is straight: its corners then swing out by under 1e-8 m for any car here, and
+# the turning centre of such a step lies too far away for the arc tests' arithmetic.
+STRAIGHT_TURN = 1e-9
 QUARTER_TURN = 0.5 * math.pi  # longest turn tested as one arc (the sector test needs less than half a turn)
 
 
@@ -143,12 +146,22 @@ def _turn_hits(x, y, th, kappa, ds, arrays, scalars, corners):
         return True
     c0, c1 = int(math.floor((xmin - ox) / res)), int(math.floor((xmax - ox) / res))
     r0, r1 = int(math.floor((ymin - oy) / res)), int(math.floor((ymax - oy) / res))
+    # Every point of the footprint stays within far * |turn| / 2 of where it is at the middle pose, so a
+    # cell clear of the middle footprint grown by that much is clear of the whole turn (separating axes).
+    mx, my, mth = _end_pose(x, y, th, kappa, 0.5 * ds)
+    grow = 0.5 * abs(turn) * math.hypot(max(geom[0], geom[1]), 1.0 / abs(kappa) + geom[2])
+    mc, ms = math.cos(mth), math.sin(mth)
+    reach = 0.5 * res * (abs(mc) + abs(ms))
     for r in range(r0, r1 + 1):
         y0, y1 = oy + r * res, oy + (r + 1) * res
         for col in range(c0, c1 + 1):
             if not obstacles[r, col]:
                 continue
             x0, x1 = ox + col * res, ox + (col + 1) * res
+            du = (0.5 * (x0 + x1) - mx) * mc + (0.5 * (y0 + y1) - my) * ms
+            dn = -(0.5 * (x0 + x1) - mx) * ms + (0.5 * (y0 + y1) - my) * mc
+            if du - reach > geom[0] + grow or du + reach < -geom[1] - grow or abs(dn) - reach > geom[2] + grow:
+                continue
             # The square's edges counter-clockwise, each only where the neighbour across it is free.
             if (r == 0 or not obstacles[r - 1, col]) and _edge_swept_hits(cx, cy, cosd, sind, sign, corners,
                                                                           x0, y0, x1, y0):
@@ -171,11 +184,12 @@ def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
     signed arc length ``ds`` at curvature ``kappa``, its end pose included.
 
     The start pose itself is not tested: a caller walking a path has tested it as the previous step's end.
-    ``arrays`` and ``scalars`` are a :class:`~drlplan.world.collision.FootprintChecker`'s; ``corners`` is a
-    (4, 2) scratch array.
+    ``arrays`` and ``scalars`` come from :func:`~drlplan.world.collision.exact_inputs` or a
+    :class:`~drlplan.world.collision.FootprintChecker`; ``corners`` is a (4, 2) scratch array.
     """
     geom = arrays[3]
-    if kappa == 0.0 or ds == 0.0:
+    if abs(kappa * ds) <= STRAIGHT_TURN:
+        kappa = 0.0
         # Straight: the rectangle slides along its own axis, so pieces no longer than the car sweep the union
         # of their end footprints.
         pieces = max(1, int(math.ceil(abs(ds) / (geom[0] + geom[1]))))
@@ -191,6 +205,19 @@ def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
             return True
         x, y, th = x1, y1, th1
     return False
+
+
+@njit(cache=True, inline="always")
+def halves_clear_nb(x, y, th, kappa, ds, dist, disc_off, scalars, reach) -> bool:
+    """Whether the footprint discs clear both halves of a turning step from (x, y, th), each tested at its
+    own middle with its own, halved, sweep allowance: the cheap second try when the step's middle fails."""
+    quarter = 0.25 * ds
+    extra = sweep_allowance_nb(kappa, 0.5 * ds, reach)
+    qx, qy, qth = _end_pose(x, y, th, kappa, quarter)
+    if not discs_clear_nb(qx, qy, qth, dist, disc_off, scalars, extra):
+        return False
+    qx, qy, qth = _end_pose(x, y, th, kappa, 3.0 * quarter)
+    return discs_clear_nb(qx, qy, qth, dist, disc_off, scalars, extra)
 
 
 @njit(cache=True)
