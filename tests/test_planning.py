@@ -459,10 +459,23 @@ planner_server:
     params = load_params(path)
     assert params.motion_model_for_search == "DUBIN" and not params.allow_reverse
     assert params.angle_quantization_bins == 64 and params.minimum_turning_radius == 0.8
-    assert params.tolerance == 0.25 and params.cost_penalty == 2.0
+    assert params.tolerance == 0.25 and params.cost_penalty == 2.0 and params.allow_unknown
     path.write_text("GridBased:\n  reverse_penaltyy: 2.0\n")
     with pytest.raises(InputError, match="reverse_penaltyy"):
         load_params(path)
+
+
+def test_allow_unknown_lets_the_search_drive_through_unknown_cells():
+    data = np.zeros((60, 100), dtype=np.int8)
+    data[:, 45:55] = -1  # an unmapped band across the whole map
+    grid = OccupancyGrid(data, 0.05)
+    car = get_vehicle("default")
+    start, goal = (1.0, 1.5, 0.0), (4.0, 1.5, 0.0)
+    blocked = HybridAStar(grid, car, max_planning_time=2.0).plan(start, goal)
+    assert not blocked.success
+    through = HybridAStar(grid, car, allow_unknown=True).plan(start, goal)
+    assert through.success and through.metrics["length"] == pytest.approx(3.0, abs=0.05)
+    assert grid.unknown_is_obstacle  # the caller's map is left as it was
 
 
 def test_the_heuristic_skips_the_curve_solve_only_where_it_cannot_change_the_value():

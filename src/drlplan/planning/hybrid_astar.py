@@ -14,6 +14,7 @@ Three lines::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -96,6 +97,8 @@ class HybridAStar:
             params = params.with_overrides(**overrides)
         if not self.two_way:
             params = params.with_overrides(max_candidates=1)
+        if params.allow_unknown and grid.unknown_is_obstacle:
+            grid = dataclasses.replace(grid, unknown_is_obstacle=False)
         radius = params.minimum_turning_radius or vehicle.min_turning_radius
         if radius < vehicle.min_turning_radius * (1 - 1e-9):
             raise InputError(f"planner parameter 'minimum_turning_radius' ({radius}) is below the vehicle's "

@@ -21,7 +21,7 @@ UNLIMITED_ITERATIONS = 2**62
 
 #: Nav2 GridBased keys that configure things outside our model (costmaps, plugins, ROS); read and skipped.
 NAV2_IGNORED = frozenset({
-    "plugin", "downsample_costmap", "downsampling_factor", "allow_unknown", "cost_travel_multiplier",
+    "plugin", "downsample_costmap", "downsampling_factor", "cost_travel_multiplier",
     "lookup_table_size", "cache_obstacle_heuristic", "debug_visualizations", "smoother",
     "use_quadratic_cost_penalty", "allow_primitive_interpolation",
     "coarse_search_resolution", "goal_heading_mode", "terminal_checking_interval", "max_on_approach_iterations",
@@ -47,6 +47,7 @@ class PlannerParams:
     xy_resolution: float | None = None  # m; search cell size; None: the map's resolution
     steering_bins: int = 1  # curvatures per side: 1 gives hard left / straight / hard right
     primitive_length: float | None = None  # m; None: Nav2's choice (>= sqrt(2) cells, whole heading bins)
+    allow_unknown: bool = False  # drive through unknown cells (-1); Nav2's default is true, ours keeps them blocked
     # --- costs (Nav2 names, Nav2 defaults) ---
     reverse_penalty: float = 2.0  # multiplier (>= 1) on reversing
     change_penalty: float = 0.0  # added to the turn multiplier when steering flips side
@@ -159,7 +160,7 @@ def validate(p: PlannerParams) -> None:
             raise _bad(name, "must be positive", value)
         if math.isinf(value) and name not in ("analytic_expansion_max_length",):
             raise _bad(name, "must be finite", value)
-    for name in ("terminal_partial", "smooth_path", "downsample_obstacle_heuristic"):
+    for name in ("terminal_partial", "smooth_path", "downsample_obstacle_heuristic", "allow_unknown"):
         if not isinstance(getattr(p, name), bool):
             raise _bad(name, "must be true or false", getattr(p, name))
 
