@@ -391,6 +391,15 @@ def test_config_round_trip_and_overrides():
     assert SimConfig().sensor_offset == pytest.approx((CAR.front - CAR.rear_overhang) / 2)
 
 
+def test_numpy_scalars_are_numbers_and_the_config_still_serialises():
+    cfg = SimConfig(beams=np.int64(16), max_steps=np.int32(50), dt=np.float64(0.05), allow_reverse=np.bool_(False))
+    assert (cfg.beams, cfg.max_steps, cfg.dt, cfg.allow_reverse) == (16, 50, 0.05, False)
+    assert all(type(v) in (int, float, bool) for v in (cfg.beams, cfg.max_steps, cfg.dt, cfg.allow_reverse))
+    assert SimConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    with pytest.raises(InputError, match="beams"):
+        SimConfig(beams=np.float64(16.0))
+
+
 # ----------------------------------------------------------------------------- benchmark
 def test_bench_sim_writes_results(tmp_path):
     from drlplan.bench.sim import main

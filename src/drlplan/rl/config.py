@@ -8,9 +8,12 @@ or as defaults plus keyword overrides (``SimConfig.resolve``). Unknown or invali
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
+
+import numpy as np
 
 from drlplan.errors import InputError
 from drlplan.rl.reward import RewardWeights
@@ -53,6 +56,18 @@ class SimConfig:
     reward: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
+        # NumPy scalars (a value read from an array, say) are plain numbers here, stored as Python ones so the
+        # config still writes to YAML and JSON.
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if type(value) in (bool, int, float):
+                continue
+            if isinstance(value, np.bool_):
+                object.__setattr__(self, f.name, bool(value))
+            elif isinstance(value, numbers.Integral) and not isinstance(value, bool):
+                object.__setattr__(self, f.name, int(value))
+            elif isinstance(value, numbers.Real):
+                object.__setattr__(self, f.name, float(value))
         for name in ("dt", "goal_radius", "lidar_range", "goal_distance_scale"):
             _positive(name, getattr(self, name))
         for name in ("lidar_noise_std", "task_min_distance"):
