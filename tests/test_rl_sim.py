@@ -104,6 +104,9 @@ def test_actions_are_clipped_and_forward_only_maps_the_full_range():
         both.step(np.array([[throttle, 0.0]]))
         assert both.speed[0] == pytest.approx(speed)
         assert throttle_for(both.config, speed) == pytest.approx(throttle, abs=1e-8)
+    for speed in (-0.2, -0.1, 0.1, 0.2):  # slower than min_speed rounds to it, in the gear asked for
+        both.step(np.array([[throttle_for(both.config, speed), 0.0]], dtype=np.float32))
+        assert both.speed[0] == pytest.approx(math.copysign(0.2, speed), abs=1e-6)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -75,8 +75,9 @@ def throttle_for(config: SimConfig, speed):
     speed = np.asarray(speed, dtype=np.float64)
     forward = np.clip(speed, low, car.max_speed)  # speeds slower than min_speed round to it
     backward = np.clip(-speed, low, car.max_reverse_speed)
-    return np.where(speed >= 0.0, (forward - low) / (car.max_speed - low),
-                    -(backward - low) / (car.max_reverse_speed - low))
+    # a[0] = 0 drives forward, so reverse at min_speed is the smallest negative action a float32 holds
+    reverse = np.minimum(-(backward - low) / (car.max_reverse_speed - low), -np.finfo(np.float32).tiny)
+    return np.where(speed >= 0.0, (forward - low) / (car.max_speed - low), reverse)
 
 
 # What the kernel does to a robot (its entry in the ``modes`` array).
