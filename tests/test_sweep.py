@@ -109,6 +109,21 @@ def test_the_map_border_counts_along_the_sweep():
     assert not path_sweep_hits(*inputs, poses[[0, -1]])[0]
 
 
+@pytest.mark.parametrize("turn", [2e-9, 1e-7, 1e-5, 1e-3])
+def test_a_nearly_straight_step_is_clear_of_a_wall_just_ahead(turn):
+    """The arc tests' tolerances are lengths: a turning centre kilometres away does not widen them."""
+    car = get_vehicle("default")
+    ds, th = 1.0, math.pi / 4
+    end = arc_poses(10.0, 10.0, th, turn / ds, ds, 1)[-1]
+    ahead, side = np.array([math.cos(end[2]), math.sin(end[2])]), np.array([-math.sin(end[2]), math.cos(end[2])])
+    for gap, hit in ((1e-5, False), (-1e-5, True)):
+        corner = end[:2] + (car.front + gap) * ahead - 2 * side
+        wall = np.array([corner, corner + 4 * side, corner + 4 * side + 0.5 * ahead, corner + 0.5 * ahead])
+        grid = OccupancyGrid(np.zeros((200, 200), dtype=np.int8), 0.1, polygons=[wall])
+        poses = arc_poses(10.0, 10.0, th, turn / ds, ds, 1)
+        assert bool(path_sweep_hits(*exact_inputs(grid, car), poses)[0]) is hit
+
+
 def test_the_disc_centres_stay_within_the_sweep_allowance_of_the_middle_pose():
     rng = np.random.default_rng(3)
     grid = OccupancyGrid(np.zeros((10, 10), dtype=np.int8), 1.0)

@@ -17,8 +17,8 @@ Only edges on an obstacle's outline take part: on grids, those between an obstac
 straight step moves the rectangle along its own long axis. So for steps shorter than the car, its swept area
 is just the union of the two end footprints.
 
-Shapes are closed, as in :mod:`drlplan.world.collision`. Touching counts, with a relative slack of
-:data:`SLACK` on the safe side. The map's border is an obstacle. The swept area's bounding box is exact: a
+Shapes are closed, as in :mod:`drlplan.world.collision`. Touching counts, and so does passing within
+:data:`SLACK` metres. The map's border is an obstacle. The swept area's bounding box is exact: a
 rectangle's extreme point in any direction is a corner, so the box of the four corner arcs bounds it.
 """
 
@@ -32,7 +32,7 @@ from numba import njit
 from drlplan.world.collision import _corner_bounds, discs_clear_nb, exact_hit_nb, sweep_allowance_nb
 from drlplan.world.polygon import rectangle_corners
 
-SLACK = 1e-9  # relative tolerance of the arc-segment test, on the side of reporting a contact
+SLACK = 1e-9  # m: the arc-segment test reports a contact this close, to stay on the safe side
 # A step turning less (rad) is straight: its corners then swing out by under 1e-8 m for any car here, and
 # the turning centre of such a step lies too far away for the arc tests' arithmetic.
 STRAIGHT_TURN = 1e-9
@@ -48,22 +48,25 @@ def _in_sector(sx, sy, ex, ey, sign, px, py, tol):
 @njit(cache=True, inline="always")
 def _arc_meets_segment(cx, cy, sx, sy, ex, ey, sign, ux, uy, vx, vy):
     """Whether the arc about C from C + s to C + e (turning less than pi, counter-clockwise if sign > 0)
-    meets the closed segment UV."""
+    meets the closed segment UV, or passes within :data:`SLACK` metres of it."""
     r2 = sx * sx + sy * sy
+    r = math.sqrt(r2)
     dx, dy = vx - ux, vy - uy
     fx, fy = ux - cx, uy - cy
     a = dx * dx + dy * dy
     if a == 0.0:
         return False  # a degenerate edge: its point is the end of a neighbouring edge
     b = dx * fx + dy * fy
+    # disc = a (r^2 - d^2) for the line's distance d from C: d may exceed r by SLACK
     disc = b * b - a * (fx * fx + fy * fy - r2)
-    if disc < -SLACK * a * r2:
+    if disc < -2.0 * r * a * SLACK:
         return False
     root = math.sqrt(max(disc, 0.0))
-    tol = SLACK * r2
+    along = SLACK / math.sqrt(a)  # SLACK metres, as a fraction of the segment
     for k in range(2):
         u = (-b - root) / a if k == 0 else (-b + root) / a
-        if -SLACK <= u <= 1.0 + SLACK and _in_sector(sx, sy, ex, ey, sign, fx + u * dx, fy + u * dy, tol):
+        # (the sector test's cross products are r times the distance along the arc)
+        if -along <= u <= 1.0 + along and _in_sector(sx, sy, ex, ey, sign, fx + u * dx, fy + u * dy, r * SLACK):
             return True
     return False
 
