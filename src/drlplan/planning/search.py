@@ -30,7 +30,7 @@ from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
 from drlplan.world.collision import discs_clear_nb, pose_clearance_nb, sweep_allowance_nb
-from drlplan.world.sweep import halves_clear_nb, swept_hit_nb
+from drlplan.world.sweep import step_hits_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
 # NLEN: length driven from the root; NTRIED: 1 + the expansion count when last tried as a bridge partner (0: never)
@@ -262,9 +262,7 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
                 continue
             qx, qy, qth = advance_nb(work[0, i], work[1, i], work[2, i], types[i],
                                      lengths[i] * ((j - 1) / work[3, i]), radius)
-            if types[i] != 0 and halves_clear_nb(qx, qy, qth, kappa, ds, dist, discs, cf, reach):
-                continue
-            if swept_hit_nb(qx, qy, qth, kappa, ds, coll, cf, corners):
+            if step_hits_nb(qx, qy, qth, kappa, ds, coll, cf, corners, reach):
                 return False, np.inf, n
         span //= 2
     return True, cost, n
@@ -514,9 +512,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
                 if q > 0:
                     qx, qy, qth = sign * prim_offs[p, q - 1, 0], prim_offs[p, q - 1, 1], sign * prim_offs[p, q - 1, 2]
                     px, py, pth = x + c * qx - s * qy, y + s * qx + c * qy, th + qth
-                if prim_curv[p] != 0.0 and halves_clear_nb(px, py, pth, prim_curv[p], ds, dist, discs, cf, reach):
-                    continue
-                if swept_hit_nb(px, py, pth, prim_curv[p], ds, coll, cf, corners):
+                if step_hits_nb(px, py, pth, prim_curv[p], ds, coll, cf, corners, reach):
                     hit = True
                     break
             if hit:

@@ -210,10 +210,20 @@ def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
     return False
 
 
+@njit(cache=True)
+def step_hits_nb(x, y, th, kappa, ds, arrays, scalars, corners, reach) -> bool:
+    """The search's test of a step whose discs, at its middle with its sweep allowance, did not clear it:
+    the discs of both halves (a turning step), then the exact :func:`swept_hit_nb`. ``reach`` is the largest
+    disc offset along the car's axis."""
+    if kappa != 0.0 and _halves_clear(x, y, th, kappa, ds, arrays[0], arrays[2], scalars, reach):
+        return False
+    return swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners)
+
+
 @njit(cache=True, inline="always")
-def halves_clear_nb(x, y, th, kappa, ds, dist, disc_off, scalars, reach) -> bool:
+def _halves_clear(x, y, th, kappa, ds, dist, disc_off, scalars, reach) -> bool:
     """Whether the footprint discs clear both halves of a turning step from (x, y, th), each tested at its
-    own middle with its own, halved, sweep allowance: the cheap second try when the step's middle fails."""
+    own middle with its own, halved, sweep allowance."""
     quarter = 0.25 * ds
     extra = sweep_allowance_nb(kappa, 0.5 * ds, reach)
     qx, qy, qth = _end_pose(x, y, th, kappa, quarter)
