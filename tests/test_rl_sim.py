@@ -15,9 +15,10 @@ from drlplan.vehicle import bicycle_arc_nb
 from drlplan.rl.tasks import (SuccessCurriculum, _spawn_hits, grid_args, scenario_pool, spawn_geometry, start_has_room,
                               start_rules)
 from drlplan.vehicle import bicycle_derivative, bicycle_step, get_vehicle
-from drlplan.world.collision import _rect_hits_cells, exact_collides_cells
+from drlplan.world.collision import _rect_hits_cells, exact_collides_cells, exact_inputs
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import Scenario, make_scenario, validity_problem
+from drlplan.world.sweep import path_sweep_hits
 
 CAR = get_vehicle("default")
 
@@ -148,6 +149,27 @@ def test_collision_flags_match_the_exact_footprint_test():
     expected = exact_collides_cells(grid, CAR, poses)
     assert np.array_equal(sim.collided, expected)
     assert 0.2 < expected.mean() < 0.8
+
+
+def test_a_step_collides_where_its_swept_footprint_does():
+    """Between two poses of a turn the front corners swing out of both footprints: the step collides when the
+    planner's exact swept test (checked against shapely in test_sweep) says so, not only at its end."""
+    scenario = make_scenario("clutter", 4)
+    grid = scenario.grid
+    rng = np.random.default_rng(2)
+    n = 20000
+    x0, x1, y0, y1 = grid.extent
+    starts = np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(-3.2, 3.2, n)])
+    sim = NavSim(n, SimConfig(), scenarios=[scenario])
+    sim.seed(list(range(n)))
+    sim.place(np.arange(n), starts, np.tile(scenario.goal, (n, 1)), 0)
+    free = ~sim.collided
+    sim.step(np.column_stack([rng.choice([-1.0, 1.0], n), rng.choice([-1.0, 1.0], n)]))  # full speed and steering
+    at_end = exact_collides_cells(grid, CAR, sim.pose)
+    # one path through start 0, end 0, start 1, end 1, ...: its even steps are the robots' steps
+    swept = path_sweep_hits(*exact_inputs(grid, CAR), np.stack([starts, sim.pose], axis=1).reshape(-1, 3))[::2]
+    assert np.array_equal(sim.collided[free], (at_end | swept)[free])
+    assert (swept & ~at_end & free).sum() >= 5  # steps whose end is clear but whose sweep is not
 
 
 def test_goal_is_reached_within_the_radius():

@@ -23,8 +23,9 @@ the steering angle. :func:`throttle_for` gives the ``a[0]`` of a speed.
 
 An episode ends by *termination* on a collision (the footprint touches an obstacle or leaves the map) or on
 reaching the goal (rear axle within ``goal_radius`` of the goal position), and by *truncation* after
-``max_steps`` steps. Collision and goal are tested at the pose after each step. Rewards follow eq. (4)
-(:mod:`drlplan.rl.reward`).
+``max_steps`` steps. Collision is tested along each step: the footprint swept along the step's arc, exactly
+(:mod:`drlplan.world.sweep`), so a corner that clips an obstacle between two poses counts. The goal is
+tested at the pose after each step. Rewards follow eq. (4) (:mod:`drlplan.rl.reward`).
 
 Episodes start with :meth:`NavSim.reset` (tasks drawn from the pool) or :meth:`NavSim.place` (given tasks);
 ``NavSim.step(actions, restart=done)`` restarts finished robots within the same kernel call.
@@ -46,9 +47,11 @@ from drlplan.rl.reward import step_reward
 from drlplan.rl.tasks import (STREAM_DROPOUT, STREAM_NOISE, SuccessCurriculum, counter_uniform, draw_task_nb,
                               map_field_nb, map_grid_nb, map_stack, scenario_pool, seed_key, task_args)
 from drlplan.vehicle import bicycle_arc_nb
-from drlplan.world.collision import FootprintChecker, circle_clear_nb, pose_collides_nb
+from drlplan.world.collision import (FootprintChecker, circle_clear_nb, discs_clear_nb, pose_collides_nb,
+                                     sweep_allowance_nb)
 from drlplan.world.polygon import pack_polygons
 from drlplan.world.scenarios import Scenario
+from drlplan.world.sweep import STRAIGHT_TURN, step_hits_nb
 
 #: Batches of at least this many robots run on all numba threads; smaller ones on one (no thread start-up).
 PARALLEL_MIN_ROBOTS = 64
@@ -80,6 +83,21 @@ def throttle_for(config: SimConfig, speed):
     return np.where(speed >= 0.0, (forward - low) / (car.max_speed - low), reverse)
 
 
+@njit(cache=True, inline="always")
+def _turn_collides(x0, y0, th0, speed, steer, dt, wheelbase, dist, discs, grid, scalars, corners, reach):
+    """Whether the footprint touches an obstacle between the ends of the step of eq. (2) from (x0, y0, th0),
+    whose end pose is clear: never for a straight step (the rectangle slides along its own axis, so it sweeps
+    only its end footprints), and for a turn the discs at its middle with the sweep allowance, then the exact
+    swept test."""
+    kappa, ds = math.tan(steer) / wheelbase, speed * dt
+    if abs(kappa * ds) <= STRAIGHT_TURN:
+        return False
+    mx, my, mth = bicycle_arc_nb(x0, y0, th0, speed, steer, 0.5 * dt, wheelbase)
+    if discs_clear_nb(mx, my, mth, dist, discs, scalars, sweep_allowance_nb(kappa, ds, reach)):
+        return False
+    return step_hits_nb(x0, y0, th0, kappa, ds, grid, scalars, corners, reach)
+
+
 # What the kernel does to a robot (its entry in the ``modes`` array).
 STEP, NEW_TASK, PLACED_TASK = 0, 1, 2
 
@@ -102,7 +120,7 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
     collided, reached, reward, terminated, truncated, ranges, obs, corners = out
     dt, wheelbase, max_speed, max_reverse, max_steer = params[0], params[1], params[2], params[3], params[4]
     reverse, disc_radius, min_speed = params[5] > 0.0, params[6], params[7]
-    centre, circumradius = params[8], params[9]
+    centre, circumradius, reach = params[8], params[9], params[10]
     lidar_range, offset, noise_std, dropout, goal_scale = lid[0], lid[1], lid[2], lid[3], lid[4]
     beams = beam_cos.shape[0]
     # Robots come sorted by map, so the map's views are made again only where the map changes.
@@ -114,6 +132,7 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
         i = idx[j]
         mode = modes[i]
         d_prev = distance[i]
+        x0, y0, th0 = pose[i, 0], pose[i, 1], pose[i, 2]
         if mode == STEP:
             throttle = min(max(actions[i, 0], -1.0), 1.0)
             if not reverse:
@@ -124,7 +143,7 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
                 speed[i] = -min_speed + throttle * (max_reverse - min_speed)
             steer[i] = min(max(actions[i, 1], -1.0), 1.0) * max_steer
             steps[i] += 1
-            x, y, th = bicycle_arc_nb(pose[i, 0], pose[i, 1], pose[i, 2], speed[i], steer[i], dt, wheelbase)
+            x, y, th = bicycle_arc_nb(x0, y0, th0, speed[i], steer[i], dt, wheelbase)
             pose[i, 0], pose[i, 1], pose[i, 2] = x, y, wrap_angle_nb(th)
         else:
             episodes[i] += 1
@@ -142,9 +161,13 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
             grid = (dist, obst, discs, geom, verts, offsets, bounds, extent)
         c, s = math.cos(th), math.sin(th)
         scalars = (res, ox, oy, margin, disc_radius, False)
-        # Most poses are far from obstacles: one lookup at the footprint's centre clears them.
-        collided[i] = not circle_clear_nb(x + c * centre, y + s * centre, circumradius, dist, scalars) and \
+        # Most poses are far from obstacles: one lookup at the footprint's centre clears them, and after a step
+        # the same lookup, grown by how far that centre moved, clears the whole step.
+        grow = math.hypot(centre * math.tan(steer[i]) / wheelbase, 1.0) * abs(speed[i]) * dt if mode == STEP else 0.0
+        collided[i] = not circle_clear_nb(x + c * centre, y + s * centre, circumradius + grow, dist, scalars) and (
             pose_collides_nb(x, y, th, grid, scalars, True, corners[i])
+            or (mode == STEP and _turn_collides(x0, y0, th0, speed[i], steer[i], dt, wheelbase, dist, discs, grid,
+                                                scalars, corners[i], reach)))
         gx, gy = goal[i, 0] - x, goal[i, 1] - y
         d = math.hypot(gx, gy)
         distance[i] = d
@@ -248,7 +271,8 @@ class NavSim:
         self._car = (np.array([self.config.dt, car.wheelbase, car.max_speed, car.max_reverse_speed, car.max_steer,
                                float(self.config.allow_reverse), checker.disc_radius, self.config.min_speed,
                                (car.front - car.rear_overhang) / 2,  # the footprint's centre and circumradius
-                               math.hypot((car.front + car.rear_overhang) / 2, car.width / 2)]),
+                               math.hypot((car.front + car.rear_overhang) / 2, car.width / 2),
+                               np.abs(checker.disc_offsets).max()]),  # the largest disc offset
                      np.array([car.front, car.rear_overhang, car.width / 2]), checker.disc_offsets,
                      *pack_polygons([]), np.zeros((0, 4)))  # no obstacle polygons: cells only
         angles = beam_angles(self.config.beams)
