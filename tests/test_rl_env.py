@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 from PIL import Image
 
+from drlplan.bench.common import quiet_sb3
 from drlplan.errors import InputError
 from drlplan.rl import ENV_ID, NavEnv, NavVectorEnv, register_envs
 from drlplan.rl.render import CAR_RGB
@@ -166,8 +167,8 @@ def test_sb3_sac_trains_unchanged():
     import torch
 
     torch.set_num_threads(1)
-    model = sb3.SAC("MlpPolicy", gym.make(ENV_ID, max_steps=50), learning_starts=64, batch_size=32,
-                    buffer_size=1000, policy_kwargs={"net_arch": [32, 32]}, seed=0, device="cpu")
+    model = quiet_sb3(sb3.SAC("MlpPolicy", gym.make(ENV_ID, max_steps=50), learning_starts=64, batch_size=32,
+                              buffer_size=1000, policy_kwargs={"net_arch": [32, 32]}, seed=0, device="cpu"))
     model.learn(total_timesteps=300)
     assert model.num_timesteps == 300
     action, _ = model.predict(np.zeros(41, dtype=np.float32), deterministic=True)

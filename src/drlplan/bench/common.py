@@ -9,6 +9,14 @@ from importlib import metadata
 from pathlib import Path
 
 
+def quiet_sb3(model):
+    """``model`` (a Stable-Baselines3 algorithm) with a logger that writes nothing: its default one makes an
+    empty folder in the temporary directory on every ``learn``."""
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
+
 
 def best_time(fn, repeats: int = 5) -> float:
     """Best wall-clock time of ``fn()`` over ``repeats`` calls (seconds)."""

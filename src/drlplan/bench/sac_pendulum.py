@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from drlplan.bench.common import versions, write_results
+from drlplan.bench.common import quiet_sb3, versions, write_results
 from drlplan.rl.sac import SAC
 
 ENV_ID = "Pendulum-v1"
@@ -57,7 +57,7 @@ def run_ours(seed: int, steps: int, episodes: int) -> dict:
 def run_sb3(seed: int, steps: int, episodes: int) -> dict:
     from stable_baselines3 import SAC as SB3SAC
 
-    model = SB3SAC("MlpPolicy", gym.make(ENV_ID), seed=seed, device="cpu", **RL_ZOO)
+    model = quiet_sb3(SB3SAC("MlpPolicy", gym.make(ENV_ID), seed=seed, device="cpu", **RL_ZOO))
     start = time.perf_counter()
     model.learn(steps)
     wall = time.perf_counter() - start

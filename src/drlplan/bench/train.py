@@ -31,7 +31,7 @@ import numba
 import numpy as np
 import torch
 
-from drlplan.bench.common import versions, write_results
+from drlplan.bench.common import quiet_sb3, versions, write_results
 from drlplan.rl.evaluate import evaluate
 from drlplan.rl.psac import PSAC
 from drlplan.rl.train_config import TrainConfig
@@ -146,10 +146,11 @@ def run_sb3(cfg: TrainConfig, clock_args: tuple) -> tuple[list[dict], int]:
 
     env = _sb3_vec_env(cfg)
     train_freq, gradient_steps = sb3_schedule(cfg.replay_ratio, cfg.num_envs)
-    model = SB3SAC("MlpPolicy", env, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
-                   learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, tau=cfg.tau, gamma=cfg.gamma,
-                   train_freq=train_freq, gradient_steps=gradient_steps,
-                   n_steps=cfg.n_step, policy_kwargs={"net_arch": list(cfg.hidden)}, seed=cfg.seed, device="cpu")
+    model = quiet_sb3(SB3SAC(
+        "MlpPolicy", env, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
+        learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, tau=cfg.tau, gamma=cfg.gamma,
+        train_freq=train_freq, gradient_steps=gradient_steps, n_steps=cfg.n_step,
+        policy_kwargs={"net_arch": list(cfg.hidden)}, seed=cfg.seed, device="cpu"))
     clock = _Clock(cfg, *clock_args, policy=lambda: lambda obs: model.predict(obs, deterministic=True)[0])
 
     class Stop(BaseCallback):
