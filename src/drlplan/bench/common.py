@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import time
 from importlib import metadata
@@ -29,8 +30,9 @@ def best_time(fn, repeats: int = 5) -> float:
 
 
 def versions(*packages: str) -> dict[str, str]:
-    """Python, machine and package versions for the results file."""
-    out = {"python": platform.python_version(), "machine": platform.machine(), "processor": platform.processor()}
+    """Python, machine, core count and package versions for the results file."""
+    out = {"python": platform.python_version(), "machine": platform.machine(), "processor": platform.processor(),
+           "cpu_count": str(os.cpu_count())}
     for name in packages:
         try:
             out[name] = metadata.version(name)

@@ -19,17 +19,14 @@ map of the default pool, in cells. Writes ``DIR/sim.json`` and ``DIR/sim.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import time
-from importlib import metadata
-from pathlib import Path
 
 import gymnasium as gym
 import numba
 import numpy as np
 
+from drlplan.bench.common import versions, write_results
 from drlplan.rl.registration import ENV_ID, register_envs
 
 DEFAULT_SIZES = (1, 16, 256, 1024)
@@ -98,16 +95,6 @@ def _lidar_accuracy(beams: int, poses_per_map: int, seed: int) -> dict:
             "mean_error_cells": float(err.mean()), "lidar_range_m": cfg.lidar_range}
 
 
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "machine": platform.machine(), "cpu_count": str(os.cpu_count())}
-    for name in ("numpy", "numba", "gymnasium", "torch"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
 def _table(rows: list[dict], threads: int, lidar: dict, beams: int) -> str:
     lines = [f"Array simulator vs SyncVectorEnv, {beams} beams (env-steps/s; numba threads: {threads} and 1)", "",
              f"| N | array sim ({threads} threads) | array sim (1 thread) | SyncVectorEnv | ratio | "
@@ -164,11 +151,8 @@ def main(argv: list[str] | None = None) -> int:
                "numba_threads": threads, "numba_threading_layer": numba.threading_layer(),
                "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
                "gomp_spincount": os.environ.get("GOMP_SPINCOUNT"), "torch_threads": torch_threads,
-               "versions": _versions()}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sim.json").write_text(json.dumps(payload, indent=2) + "\n")
-    (out / "sim.md").write_text(table + "\n")
+               "versions": versions("numpy", "numba", "gymnasium", "torch")}
+    write_results(args.out, "sim", payload, table)
     print(table)
     return 0
 
