@@ -172,6 +172,20 @@ def test_a_step_collides_where_its_swept_footprint_does():
     assert (swept & ~at_end & free).sum() >= 5  # steps whose end is clear but whose sweep is not
 
 
+def test_a_straight_step_longer_than_the_car_collides_with_what_lies_between_its_ends():
+    data = np.zeros((200, 200), dtype=np.int8)
+    data[:2, :] = data[-2:, :] = data[:, :2] = data[:, -2:] = 100
+    data[100, 120] = 100  # one cell at x 6.0-6.05 m, y 5.0-5.05 m
+    scenario = Scenario("post", OccupancyGrid(data, 0.05), (5.0, 5.0, 0.0), (8.0, 8.0, 0.0), CAR)
+    sim = NavSim(2, SimConfig(dt=2.0), scenarios=[scenario])  # 2 m at full speed, four car lengths
+    sim.seed([0, 1])
+    sim.place([0, 1], [(5.0, 5.02, 0.0), (5.0, 5.5, 0.0)], [(8.0, 8.0, 0.0)] * 2, 0)
+    out = sim.step(np.array([[1.0, 0.0], [1.0, 0.0]]))
+    assert sim.pose[:, 0] == pytest.approx([7.0, 7.0])  # both ends clear of the cell, in both rows
+    assert exact_collides_cells(scenario.grid, CAR, sim.pose).tolist() == [False, False]
+    assert out.terminated.tolist() == [True, False] and sim.collided.tolist() == [True, False]
+
+
 def test_goal_is_reached_within_the_radius():
     sim = open_sim(2, goal_radius=0.5)
     sim.place([0, 1], [(5.0, 5.0, 0.0)] * 2, [(5.55, 5.0, 0.0), (5.65, 5.0, 0.0)], 0)

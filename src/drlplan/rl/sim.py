@@ -86,12 +86,13 @@ def throttle_for(config: SimConfig, speed):
 @njit(cache=True, inline="always")
 def _turn_collides(x0, y0, th0, speed, steer, dt, wheelbase, dist, discs, grid, scalars, corners, reach):
     """Whether the footprint touches an obstacle between the ends of the step of eq. (2) from (x0, y0, th0),
-    whose end pose is clear: never for a straight step (the rectangle slides along its own axis, so it sweeps
-    only its end footprints), and for a turn the discs at its middle with the sweep allowance, then the exact
-    swept test."""
+    whose end pose is clear: for a straight step no longer than the car, never (the rectangle slides along its
+    own axis, so it sweeps only its end footprints); for a turn, unless the discs at its middle clear it with
+    the sweep allowance, the exact swept test."""
     kappa, ds = math.tan(steer) / wheelbase, speed * dt
     if abs(kappa * ds) <= STRAIGHT_TURN:
-        return False
+        geom = grid[3]
+        return abs(ds) > geom[0] + geom[1] and step_hits_nb(x0, y0, th0, 0.0, ds, grid, scalars, corners, reach)
     mx, my, mth = bicycle_arc_nb(x0, y0, th0, speed, steer, 0.5 * dt, wheelbase)
     if discs_clear_nb(mx, my, mth, dist, discs, scalars, sweep_allowance_nb(kappa, ds, reach)):
         return False
