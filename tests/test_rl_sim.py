@@ -186,6 +186,20 @@ def test_a_straight_step_longer_than_the_car_collides_with_what_lies_between_its
     assert out.terminated.tolist() == [True, False] and sim.collided.tolist() == [True, False]
 
 
+def test_a_step_from_a_start_in_collision_collides_even_where_it_ends_clear():
+    data = np.zeros((200, 200), dtype=np.int8)
+    data[:2, :] = data[-2:, :] = data[:, :2] = data[:, -2:] = 100
+    data[100, 110] = 100  # one cell at x 5.50-5.55 m, y 5.00-5.05 m, under the front bumper at x 5.51 m
+    scenario = Scenario("post", OccupancyGrid(data, 0.05), (5.0, 5.0, 0.0), (8.0, 8.0, 0.0), CAR)
+    sim = NavSim(2, SimConfig(), scenarios=[scenario])
+    sim.seed([0, 1])
+    sim.place([0, 1], [(5.1, 5.02, 0.0)] * 2, [(8.0, 8.0, 0.0)] * 2, 0)
+    assert sim.collided.tolist() == [True, True]
+    out = sim.step(np.array([[-0.4, 0.0], [-0.4, 1.0]]))  # back out 2 cm, straight and turning
+    assert exact_collides_cells(scenario.grid, CAR, sim.pose).tolist() == [False, False]
+    assert out.terminated.tolist() == [True, True] and sim.collided.tolist() == [True, True]
+
+
 def test_goal_is_reached_within_the_radius():
     sim = open_sim(2, goal_radius=0.5)
     sim.place([0, 1], [(5.0, 5.0, 0.0)] * 2, [(5.55, 5.0, 0.0), (5.65, 5.0, 0.0)], 0)

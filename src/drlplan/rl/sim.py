@@ -87,8 +87,8 @@ def throttle_for(config: SimConfig, speed):
 def _turn_collides(x0, y0, th0, speed, steer, dt, wheelbase, dist, discs, grid, scalars, corners, reach):
     """Whether the footprint touches an obstacle between the ends of the step of eq. (2) from (x0, y0, th0),
     whose end pose is clear: for a straight step no longer than the car, never (the rectangle slides along its
-    own axis, so it sweeps only its end footprints); for a turn, unless the discs at its middle clear it with
-    the sweep allowance, the exact swept test."""
+    own axis, so it sweeps only its end footprints); for a longer one, the exact swept test; for a turn, the
+    exact swept test unless the discs at its middle clear it with the sweep allowance."""
     kappa, ds = math.tan(steer) / wheelbase, speed * dt
     if abs(kappa * ds) <= STRAIGHT_TURN:
         geom = grid[3]
@@ -163,12 +163,16 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
         c, s = math.cos(th), math.sin(th)
         scalars = (res, ox, oy, margin, disc_radius, False)
         # Most poses are far from obstacles: one lookup at the footprint's centre clears them, and after a step
-        # the same lookup, grown by how far that centre moved, clears the whole step.
-        grow = math.hypot(centre * math.tan(steer[i]) / wheelbase, 1.0) * abs(speed[i]) * dt if mode == STEP else 0.0
-        collided[i] = not circle_clear_nb(x + c * centre, y + s * centre, circumradius + grow, dist, scalars) and (
-            pose_collides_nb(x, y, th, grid, scalars, True, corners[i])
-            or (mode == STEP and _turn_collides(x0, y0, th0, speed[i], steer[i], dt, wheelbase, dist, discs, grid,
-                                                scalars, corners[i], reach)))
+        # the same lookup, grown by how far that centre moved, clears the whole step. A step from a pose that
+        # collides (a start placed in collision) collides as well, as its sweep holds that pose.
+        if not (mode == STEP and collided[i]):
+            grow = math.hypot(centre * math.tan(steer[i]) / wheelbase, 1.0) * abs(speed[i]) * dt if mode == STEP \
+                else 0.0
+            clear = circle_clear_nb(x + c * centre, y + s * centre, circumradius + grow, dist, scalars)
+            collided[i] = not clear and (
+                pose_collides_nb(x, y, th, grid, scalars, True, corners[i])
+                or (mode == STEP and _turn_collides(x0, y0, th0, speed[i], steer[i], dt, wheelbase, dist, discs,
+                                                    grid, scalars, corners[i], reach)))
         gx, gy = goal[i, 0] - x, goal[i, 1] - y
         d = math.hypot(gx, gy)
         distance[i] = d
