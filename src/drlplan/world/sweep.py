@@ -147,8 +147,8 @@ def _turn_hits(x, y, th, kappa, ds, arrays, scalars, corners):
     h, w = obstacles.shape
     if xmin <= ox or ymin <= oy or xmax >= ox + w * res or ymax >= oy + h * res:
         return True
-    c0, c1 = int(math.floor((xmin - SLACK - ox) / res)), int(math.floor((xmax + SLACK - ox) / res))
-    r0, r1 = int(math.floor((ymin - SLACK - oy) / res)), int(math.floor((ymax + SLACK - oy) / res))
+    c0, c1 = max(0, int(math.floor((xmin - SLACK - ox) / res))), min(w - 1, int(math.floor((xmax + SLACK - ox) / res)))
+    r0, r1 = max(0, int(math.floor((ymin - SLACK - oy) / res))), min(h - 1, int(math.floor((ymax + SLACK - oy) / res)))
     # Every point of the footprint stays within far * |turn| / 2 of where it is at the middle pose, so a
     # cell clear of the middle footprint grown by that much is clear of the whole turn (separating axes).
     mx, my, mth = _end_pose(x, y, th, kappa, 0.5 * ds)
