@@ -84,7 +84,7 @@ def throttle_for(config: SimConfig, speed):
 
 
 @njit(cache=True, inline="always")
-def _turn_collides(x0, y0, th0, speed, steer, dt, wheelbase, dist, discs, grid, scalars, corners, reach):
+def _between_ends_collides(x0, y0, th0, speed, steer, dt, wheelbase, dist, discs, grid, scalars, corners, reach):
     """Whether the footprint touches an obstacle between the ends of the step of eq. (2) from (x0, y0, th0),
     whose end pose is clear: for a straight step no longer than the car, never (the rectangle slides along its
     own axis, so it sweeps only its end footprints); for a longer one, the exact swept test; for a turn, the
@@ -171,8 +171,8 @@ def _update_robots(idx, lo, hi, modes, actions, state, maps, car, sensor, tasks,
             clear = circle_clear_nb(x + c * centre, y + s * centre, circumradius + grow, dist, scalars)
             collided[i] = not clear and (
                 pose_collides_nb(x, y, th, grid, scalars, True, corners[i])
-                or (mode == STEP and _turn_collides(x0, y0, th0, speed[i], steer[i], dt, wheelbase, dist, discs,
-                                                    grid, scalars, corners[i], reach)))
+                or (mode == STEP and _between_ends_collides(x0, y0, th0, speed[i], steer[i], dt, wheelbase, dist,
+                                                            discs, grid, scalars, corners[i], reach)))
         gx, gy = goal[i, 0] - x, goal[i, 1] - y
         d = math.hypot(gx, gy)
         distance[i] = d
