@@ -29,7 +29,7 @@ from drlplan.geometry.curve_path import advance_nb, to_local_nb
 from drlplan.geometry.dubins import dubins_length_nb, dubins_solve_into_nb
 from drlplan.geometry.reeds_shepp import rs_length_nb, rs_length_upper_nb, rs_solve_into_nb
 from drlplan.planning.heuristics import obstacle_distance_nb
-from drlplan.world.collision import discs_clear_nb, pose_clearance_nb, sweep_allowance_nb
+from drlplan.world.collision import disc_reach_nb, discs_clear_nb, pose_clearance_nb, sweep_allowance_nb
 from drlplan.world.sweep import step_hits_nb
 
 # Node fields (float64 columns of ``nodes[tree]``).
@@ -234,7 +234,7 @@ def shot(ax, ay, ath, bx, by, bth, radius, reverse, pr, coll, cf, corners, dir_i
     # work rows: the pose where each segment starts (x, y, theta) and m_i.
     step = pr[P_STEP]
     dist, discs = coll[0], coll[2]
-    reach = max(abs(discs[0]), abs(discs[discs.shape[0] - 1]))  # disc offsets ascend
+    reach = disc_reach_nb(discs)
     px, py, pth = ax, ay, ath
     count = 0
     for i in range(n):
@@ -431,7 +431,7 @@ def run_search(nodes, closed, hkeys, hvals, tc, gc, visited0, visited1, buckets,
     best_d = np.empty(BUCKET_SLOTS)
     n_prims = prim_curv.shape[0]
     step_len = prim_len / prim_offs.shape[1]
-    reach = max(abs(discs[0]), abs(discs[discs.shape[0] - 1]))  # disc offsets ascend
+    reach = disc_reach_nb(discs)
     max_iter = pr[P_MAXITER]
     for _ in range(chunk):
         limit = max_iter

@@ -47,8 +47,8 @@ from drlplan.rl.reward import step_reward
 from drlplan.rl.tasks import (STREAM_DROPOUT, STREAM_NOISE, SuccessCurriculum, counter_uniform, draw_task_nb,
                               map_field_nb, map_grid_nb, map_stack, scenario_pool, seed_key, task_args)
 from drlplan.vehicle import bicycle_arc_nb
-from drlplan.world.collision import (FootprintChecker, circle_clear_nb, discs_clear_nb, pose_collides_nb,
-                                     sweep_allowance_nb)
+from drlplan.world.collision import (FootprintChecker, circle_clear_nb, disc_reach_nb, discs_clear_nb,
+                                     pose_collides_nb, sweep_allowance_nb)
 from drlplan.world.polygon import pack_polygons
 from drlplan.world.scenarios import Scenario
 from drlplan.world.sweep import STRAIGHT_TURN, step_hits_nb
@@ -277,7 +277,7 @@ class NavSim:
                                float(self.config.allow_reverse), checker.disc_radius, self.config.min_speed,
                                (car.front - car.rear_overhang) / 2,  # the footprint's centre and circumradius
                                math.hypot((car.front + car.rear_overhang) / 2, car.width / 2),
-                               np.abs(checker.disc_offsets).max()]),  # the largest disc offset
+                               disc_reach_nb(checker.disc_offsets)]),
                      np.array([car.front, car.rear_overhang, car.width / 2]), checker.disc_offsets,
                      *pack_polygons([]), np.zeros((0, 4)))  # no obstacle polygons: cells only
         angles = beam_angles(self.config.beams)

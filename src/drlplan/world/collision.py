@@ -247,6 +247,13 @@ def discs_clear_nb(x, y, th, dist, disc_off, scalars, extra=0.0) -> bool:
 
 
 @njit(cache=True, inline="always")
+def disc_reach_nb(disc_off) -> float:
+    """The largest distance of a footprint disc's centre from the rear axle (the offsets ascend), the
+    ``reach`` that :func:`sweep_allowance_nb` takes."""
+    return max(abs(disc_off[0]), abs(disc_off[disc_off.shape[0] - 1]))
+
+
+@njit(cache=True, inline="always")
 def sweep_allowance_nb(kappa, ds, reach) -> float:
     """The extra clearance with which discs tested at the middle pose of a step (signed arc length ``ds``
     at curvature ``kappa``) clear the whole step; ``reach`` is the largest disc offset along the axis.
