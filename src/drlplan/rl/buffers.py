@@ -15,9 +15,10 @@ of the finished episode to the first of the next one and must not be learned. Th
 envs ended on the previous :meth:`ReplayBuffer.add` and drops their next row (``next_step_autoreset=False``
 for envs that restart at once, e.g. a single ``gymnasium.Env`` reset by hand).
 
-:class:`NStepWindows` holds each env's open window and turns finished ones into transitions; the
-:class:`ReplayBuffer` stores them in a ring of torch tensors (sampling needs no conversion). PSAC's collector
-process keeps only the windows and sends the transitions to the learner's :meth:`ReplayBuffer.store`.
+:class:`NStepWindows` holds each env's open window and turns finished ones into transitions (one compiled
+pass over the envs per step); the :class:`ReplayBuffer` stores them in a ring of torch tensors (sampling needs
+no conversion). PSAC's collector process keeps only the windows and sends the transitions to the learner's
+:meth:`ReplayBuffer.store`.
 :meth:`ReplayBuffer.add`, ``store`` and ``sample`` take a lock, so one thread may collect while another learns.
 """
 
@@ -28,6 +29,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
+from numba import njit
 
 
 class Batch(NamedTuple):
@@ -57,46 +59,17 @@ class NStepWindows:
         self.rew = np.zeros((num_envs, n))
         self.len = np.zeros(num_envs, dtype=np.int64)
         self.restarting = np.zeros(num_envs, dtype=bool)
-        k = np.arange(n)
-        # _suffix[j, k] = gamma^(k - j) for k >= j: row j of rew @ _suffix.T is the return from slot j on.
-        self._suffix = np.where(k[None, :] >= k[:, None], self.gamma ** (k[None, :] - k[:, None]), 0.0)
 
     def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray,
             terminated: np.ndarray, truncated: np.ndarray) -> tuple[np.ndarray, ...]:
         """Record one step of every env (as :meth:`ReplayBuffer.add`); returns the finished transitions
-        ``(obs, actions, rewards, next_obs, discounts)``, one row each."""
-        obs, next_obs = np.asarray(obs, np.float32), np.asarray(next_obs, np.float32)
-        terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
-        valid = ~self.restarting if self.next_step_autoreset else np.ones(self.num_envs, dtype=bool)
-        ended = terminated | truncated
-        self.restarting = ended.copy()
-        env = np.flatnonzero(valid)
-        slot = self.len[env]
-        self.obs[env, slot] = obs[env]
-        self.act[env, slot] = np.asarray(actions, np.float32)[env]
-        self.rew[env, slot] = np.asarray(rewards, np.float64)[env]
-        self.len[env] += 1
-
-        full = np.flatnonzero(valid & ~ended & (self.len == self.n_step))
-        done = np.flatnonzero(valid & ended)
-        # A full window stores its oldest step with an n-step return and slides on by one.
-        rows = [(self.obs[full, 0], self.act[full, 0], self.rew[full] @ self._suffix[0],
-                 next_obs[full], np.full(full.size, self.gamma ** self.n_step))]
-        # An ended episode stores every step of its window, each with the return to the end.
-        if done.size:
-            lengths = self.len[done]
-            env_of, j = np.nonzero(np.arange(self.n_step)[None, :] < lengths[:, None])
-            returns = (self.rew[done] @ self._suffix.T)[env_of, j]
-            bootstrap = np.where(terminated[done][env_of], 0.0, self.gamma ** (lengths[env_of] - j))
-            rows.append((self.obs[done][env_of, j], self.act[done][env_of, j], returns,
-                         next_obs[done][env_of], bootstrap))
-        out = tuple(np.concatenate(parts) for parts in zip(*rows))
-        for w in (self.obs, self.act, self.rew):
-            w[full] = np.roll(w[full], -1, axis=1)
-        self.len[full] -= 1
-        self.len[done] = 0
-        self.rew[done] = 0.0
-        return out
+        ``(obs, actions, rewards, next_obs, discounts)``, one row each: first those of full windows, then every
+        step of the windows whose episode ended, in the order of the envs."""
+        step = [np.ascontiguousarray(a, dtype) for a, dtype in
+                ((obs, np.float32), (actions, np.float32), (rewards, np.float64), (next_obs, np.float32),
+                 (terminated, np.bool_), (truncated, np.bool_))]
+        return _window_step(*step, self.obs, self.act, self.rew, self.len, self.restarting,
+                            self.next_step_autoreset, self.gamma)
 
     def state(self) -> tuple[np.ndarray, ...]:
         """Copies of the open windows, for a checkpoint."""
@@ -105,6 +78,68 @@ class NStepWindows:
     def load(self, state: tuple[np.ndarray, ...]) -> None:
         """Restore windows saved by :meth:`state`."""
         self.obs, self.act, self.rew, self.len, self.restarting = (w.copy() for w in state)
+
+
+@njit(cache=True)
+def _window_step(obs, actions, rewards, next_obs, terminated, truncated, w_obs, w_act, w_rew, w_len, restarting,
+                 next_step_autoreset, gamma):
+    """:meth:`NStepWindows.add` on its windows (numba): record the step in place, return the finished rows."""
+    envs, n = w_len.shape[0], w_obs.shape[1]
+    kind = np.zeros(envs, dtype=np.int8)  # 0: nothing to store, 1: a full window, 2: an ended episode
+    full_rows, done_rows = 0, 0
+    for e in range(envs):
+        valid = not (next_step_autoreset and restarting[e])
+        ended = terminated[e] or truncated[e]
+        restarting[e] = ended
+        if not valid:
+            continue
+        slot = w_len[e]
+        w_obs[e, slot] = obs[e]
+        w_act[e, slot] = actions[e]
+        w_rew[e, slot] = rewards[e]
+        w_len[e] = slot + 1
+        if ended:
+            kind[e] = 2
+            done_rows += slot + 1
+        elif slot + 1 == n:
+            kind[e] = 1
+            full_rows += 1
+    m = full_rows + done_rows
+    o_obs = np.empty((m, w_obs.shape[2]), dtype=np.float32)
+    o_act = np.empty((m, w_act.shape[2]), dtype=np.float32)
+    o_next = np.empty((m, next_obs.shape[1]), dtype=np.float32)
+    o_rew = np.empty(m)
+    o_disc = np.empty(m)
+    row = 0
+    # A full window stores its oldest step with an n-step return and slides on by one.
+    for e in range(envs):
+        if kind[e] != 1:
+            continue
+        ret = 0.0
+        for k in range(n - 1, -1, -1):
+            ret = w_rew[e, k] + gamma * ret
+        o_obs[row], o_act[row], o_next[row] = w_obs[e, 0], w_act[e, 0], next_obs[e]
+        o_rew[row], o_disc[row] = ret, gamma ** n
+        row += 1
+        for k in range(n - 1):
+            w_obs[e, k], w_act[e, k], w_rew[e, k] = w_obs[e, k + 1], w_act[e, k + 1], w_rew[e, k + 1]
+        w_len[e] = n - 1
+    # An ended episode stores every step of its window, each with the return to the end.
+    for e in range(envs):
+        if kind[e] != 2:
+            continue
+        length = w_len[e]
+        ret = 0.0
+        for j in range(length - 1, -1, -1):
+            ret = w_rew[e, j] + gamma * ret
+            r = row + j
+            o_obs[r], o_act[r], o_next[r] = w_obs[e, j], w_act[e, j], next_obs[e]
+            o_rew[r] = ret
+            o_disc[r] = 0.0 if terminated[e] else gamma ** (length - j)
+        row += length
+        w_len[e] = 0
+        w_rew[e, :] = 0.0
+    return o_obs, o_act, o_rew, o_next, o_disc
 
 
 class ReplayBuffer:
