@@ -113,18 +113,23 @@ class Vehicle:
 
 
 @njit(cache=True)
-def bicycle_arc_nb(x, y, theta, v, delta, dt, wheelbase):
-    """Eq. (2) for one robot: the exact arc of eq. (1) under constant ``v`` and ``delta`` for ``dt``."""
-    kappa = math.tan(delta) / wheelbase
-    ds = v * dt
-    dtheta = ds * kappa
-    if abs(dtheta) < 1e-9:
-        chord = ds * (1.0 - dtheta * dtheta / 24.0)
+def arc_end_nb(x, y, theta, kappa, ds):
+    """The pose after driving the signed length ``ds`` along curvature ``kappa`` from ``(x, y, theta)``: the
+    arc's chord, laid along its mean heading (numba)."""
+    turn = kappa * ds
+    if abs(turn) < 1e-9:
+        chord = ds * (1.0 - turn * turn / 24.0)
     else:
         # sin(a + d) - sin(a) = 2 cos(a + d/2) sin(d/2): the stable form of the arc displacement.
-        chord = 2.0 * math.sin(dtheta / 2.0) / kappa
-    mid = theta + dtheta / 2.0
-    return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + dtheta
+        chord = 2.0 * math.sin(0.5 * turn) / kappa
+    mid = theta + 0.5 * turn
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + turn
+
+
+@njit(cache=True)
+def bicycle_arc_nb(x, y, theta, v, delta, dt, wheelbase):
+    """Eq. (2) for one robot: the exact arc of eq. (1) under constant ``v`` and ``delta`` for ``dt``."""
+    return arc_end_nb(x, y, theta, math.tan(delta) / wheelbase, v * dt)
 
 
 @njit(cache=True)

@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from drlplan.vehicle import arc_end_nb
 from drlplan.world.collision import _corner_bounds, discs_clear_nb, exact_hit_nb, sweep_allowance_nb
 from drlplan.world.polygon import rectangle_corners
 
@@ -107,15 +108,6 @@ def _arc_bounds(cx, cy, sx, sy, ex, ey, sign, xmin, xmax, ymin, ymax):
     return xmin, xmax, ymin, ymax
 
 
-@njit(cache=True, inline="always")
-def _end_pose(x, y, th, kappa, ds):
-    if kappa == 0.0:
-        return x + ds * math.cos(th), y + ds * math.sin(th), th
-    turn = kappa * ds
-    chord = 2.0 * math.sin(0.5 * turn) / kappa
-    return x + chord * math.cos(th + 0.5 * turn), y + chord * math.sin(th + 0.5 * turn), th + turn
-
-
 @njit(cache=True)
 def _turn_hits(x, y, th, kappa, ds, arrays, scalars, corners):
     """Whether the footprint touches an obstacle strictly between the ends of one turn of less than pi."""
@@ -151,7 +143,7 @@ def _turn_hits(x, y, th, kappa, ds, arrays, scalars, corners):
     r0, r1 = max(0, int(math.floor((ymin - SLACK - oy) / res))), min(h - 1, int(math.floor((ymax + SLACK - oy) / res)))
     # Every point of the footprint stays within far * |turn| / 2 of where it is at the middle pose, so a
     # cell clear of the middle footprint grown by that much is clear of the whole turn (separating axes).
-    mx, my, mth = _end_pose(x, y, th, kappa, 0.5 * ds)
+    mx, my, mth = arc_end_nb(x, y, th, kappa, 0.5 * ds)
     grow = 0.5 * abs(turn) * math.hypot(max(geom[0], geom[1]), 1.0 / abs(kappa) + geom[2])
     mc, ms = math.cos(mth), math.sin(mth)
     reach = 0.5 * res * (abs(mc) + abs(ms))
@@ -201,7 +193,7 @@ def swept_hit_nb(x, y, th, kappa, ds, arrays, scalars, corners) -> bool:
     step = ds / pieces
     for _ in range(pieces):
         # The end pose first: near obstacles it is the cheaper test and the one that most often hits.
-        x1, y1, th1 = _end_pose(x, y, th, kappa, step)
+        x1, y1, th1 = arc_end_nb(x, y, th, kappa, step)
         if exact_hit_nb(x1, y1, th1, arrays, scalars, corners):
             return True
         if kappa != 0.0 and step != 0.0 and _turn_hits(x, y, th, kappa, step, arrays, scalars, corners):
@@ -226,10 +218,10 @@ def _halves_clear(x, y, th, kappa, ds, dist, disc_off, scalars, reach) -> bool:
     own middle with its own, halved, sweep allowance."""
     quarter = 0.25 * ds
     extra = sweep_allowance_nb(kappa, 0.5 * ds, reach)
-    qx, qy, qth = _end_pose(x, y, th, kappa, quarter)
+    qx, qy, qth = arc_end_nb(x, y, th, kappa, quarter)
     if not discs_clear_nb(qx, qy, qth, dist, disc_off, scalars, extra):
         return False
-    qx, qy, qth = _end_pose(x, y, th, kappa, 3.0 * quarter)
+    qx, qy, qth = arc_end_nb(x, y, th, kappa, 3.0 * quarter)
     return discs_clear_nb(qx, qy, qth, dist, disc_off, scalars, extra)
 
 
