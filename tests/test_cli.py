@@ -206,6 +206,42 @@ def test_sim_episodes_drive_distinct_scenarios_and_name_their_seeds():
     assert not start_has_room(make_scenario("pocket", 0, None, "easy"), allow_reverse=False) and seeds[0] == 1
 
 
+# Every count and duration of the verbs and benchmarks, each given a value it must refuse before any work starts.
+BAD_NUMBERS = [
+    (["sim", "--gif", "x.gif", "--episodes"], "--episodes", "0"),
+    (["eval", "--episodes"], "--episodes", "-3"),
+    (["plan", "--map", "x.map", "--out", "p.json", "--max-time"], "--max-time", "inf"),
+    (["bench", "sim", "--out", "o", "--sizes", "16"], "--sizes", "0"),
+    (["bench", "sim", "--out", "o", "--seconds"], "--seconds", "0"),
+    (["bench", "sim", "--out", "o", "--threads"], "--threads", "0"),
+    (["bench", "train", "--out", "o", "--minutes"], "--minutes", "-1"),
+    (["bench", "train", "--out", "o", "--eval-minutes"], "--eval-minutes", "0"),
+    (["bench", "train", "--out", "o", "--threads"], "--threads", "two"),
+    (["bench", "sac-pendulum", "--out", "o", "--steps"], "--steps", "0"),
+    (["bench", "sac-pendulum", "--out", "o", "--threads"], "--threads", "0"),
+    (["bench", "sac-pendulum", "--out", "o", "--eval-episodes"], "--eval-episodes", "0"),
+    (["bench", "route", "--out", "o", "--seeds"], "--seeds", "0"),
+    (["bench", "planners", "--repeats"], "--repeats", "0"),
+    (["bench", "planners", "--cases"], "--cases", "0"),
+    (["bench", "planners", "--ompl-time"], "--ompl-time", "-0.1"),
+    (["bench", "geometry", "--pairs"], "--pairs", "0"),
+    (["bench", "geometry", "--repeats"], "--repeats", "0"),
+    (["bench", "maps", "--data", "d", "--repeats"], "--repeats", "0"),
+]
+
+
+@pytest.mark.parametrize("argv, option, value", BAD_NUMBERS,
+                         ids=[" ".join(argv[:2]) + " " + option for argv, option, _ in BAD_NUMBERS])
+def test_counts_and_durations_must_be_positive(tmp_path, monkeypatch, capsys, argv, option, value):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main([*argv, value])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "Traceback" not in err
+    assert f"argument {option}: expected a positive " in err.splitlines()[-1] and repr(value) in err
+    assert not any(tmp_path.iterdir())  # refused before writing anything
+
+
 def test_eval_refuses_threads_below_one():
     bad = run("eval", "--episodes", "5", "--threads", "0")
     assert bad.returncode == 2 and "positive integer" in bad.stderr and "Traceback" not in bad.stderr

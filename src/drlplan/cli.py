@@ -11,20 +11,11 @@ import sys
 from pathlib import Path
 
 from drlplan import __version__
+from drlplan.cli_args import positive_float, positive_int
 from drlplan.errors import InputError
 
 MAP_HELP = "a .yaml (ROS/Nav2), .map (MovingAI), TPCAP .csv, .png/.pgm image, scenario .json, or builtin:NAME[:SEED]"
 DEFAULT_SCENARIO, DEFAULT_SEED = "pocket", 1
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
 
 
 def cmd_map_info(args) -> int:
@@ -211,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--vehicle", default=None, help="vehicle preset")
     demo.add_argument("--out", default="out/demo", help="output folder")
     demo.add_argument("--params", default=None, help="planner parameters YAML")
-    demo.add_argument("--max-time", type=_positive_float, default=None, help="max_planning_time in seconds")
+    demo.add_argument("--max-time", type=positive_float, default=None, help="max_planning_time in seconds")
     demo.set_defaults(func=cmd_demo)
 
     plan = verbs.add_parser("plan", help="plan a path with the two-way search or Hybrid A*")
@@ -221,8 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--planner", default="two-way", choices=("two-way", "hybrid-astar"))
     plan.add_argument("--vehicle", default=None, help="vehicle preset (default, tpcap, pythonrobotics)")
     plan.add_argument("--params", default=None, help="planner parameters YAML (flat or a Nav2 params file)")
-    plan.add_argument("--max-time", type=_positive_float, default=None, help="max_planning_time in seconds")
-    plan.add_argument("--resolution", type=_positive_float, default=None, help="for maps that carry none")
+    plan.add_argument("--max-time", type=positive_float, default=None, help="max_planning_time in seconds")
+    plan.add_argument("--resolution", type=positive_float, default=None, help="for maps that carry none")
     plan.add_argument("--out", required=True, help="output plan.json")
     plan.add_argument("--plot", default=None, help="output picture (PNG)")
     plan.add_argument("--csv", default=None, help="output poses as CSV (x,y,theta,direction)")
@@ -236,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--policy", default="default",
                      help="default (the shipped trained policy), random, straight, or a policy .npz file")
-    sim.add_argument("--episodes", type=int, default=1)
+    sim.add_argument("--episodes", type=positive_int, default=1)
     sim.add_argument("--gif", required=True, help="output GIF")
     sim.set_defaults(func=cmd_sim)
 
@@ -257,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  ("show", cmd_map_show, "draw the map to a PNG")):
         sub = map_verbs.add_parser(name, help=helptext)
         sub.add_argument("map", help=MAP_HELP)
-        sub.add_argument("--resolution", type=_positive_float, default=None,
+        sub.add_argument("--resolution", type=positive_float, default=None,
                          help="metres per cell for maps that carry none (.map: 1, .csv: 0.1, images: 0.05)")
         if name == "info":
             sub.add_argument("--json", action="store_true", help="print one JSON object")

@@ -17,6 +17,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from drlplan.cli_args import positive_int
 from drlplan.errors import InputError
 from drlplan.bench.common import best_time, versions, write_results
 
@@ -45,11 +46,11 @@ def ompl_loop(space, starts: list, goals: list):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--pairs", type=int, default=100_000)
-    parser.add_argument("--ompl-pairs", type=int, default=20_000)
-    parser.add_argument("--threads", type=int, default=numba.config.NUMBA_NUM_THREADS,
+    parser.add_argument("--pairs", type=positive_int, default=100_000)
+    parser.add_argument("--ompl-pairs", type=positive_int, default=20_000)
+    parser.add_argument("--threads", type=positive_int, default=numba.config.NUMBA_NUM_THREADS,
                         help="numba threads for the parallel run (default: all)")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=positive_int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = parser.parse_args(argv)

@@ -26,6 +26,7 @@ import numpy as np
 
 from drlplan.bench.common import versions
 from drlplan.bench.ompl_planners import OMPL_PLANNERS, ompl_available, plan_with_ompl
+from drlplan.cli_args import positive_float, positive_int
 from drlplan.errors import InputError
 from drlplan.io.plan_file import write_json_atomic
 from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar
@@ -238,11 +239,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--suite", default="pocket", choices=SUITES + ("all",))
     parser.add_argument("--data", type=Path, default=None, help="data folder (maps/ros, parking/tpcap inside)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    parser.add_argument("--repeats", type=int, default=3,
+    parser.add_argument("--repeats", type=positive_int, default=3,
                         help="runs in a row per planner and round (two rounds); the best time is kept")
-    parser.add_argument("--cases", type=int, default=None, help="limit the number of cases per group")
+    parser.add_argument("--cases", type=positive_int, default=None, help="limit the number of cases per group")
     parser.add_argument("--no-ompl", action="store_true", help="skip OMPL's planners even when installed")
-    parser.add_argument("--ompl-time", type=float, default=0.1, help="seconds given to each OMPL planner")
+    parser.add_argument("--ompl-time", type=positive_float, default=0.1, help="seconds given to each OMPL planner")
     args = parser.parse_args(argv)
     _pin_threads()
     suites = SUITES if args.suite == "all" else (args.suite,)

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from drlplan.bench.common import versions, write_results
+from drlplan.cli_args import positive_int
 from drlplan.rl.config import SimConfig
 from drlplan.rl.route import policy_route
 from drlplan.rl.policy_file import load_default_policy, load_policy
@@ -68,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="drlplan bench route", description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output folder for route.json and route.md")
     parser.add_argument("--policy", default="default", help="policy file .npz (default: the shipped policy)")
-    parser.add_argument("--seeds", type=int, default=50, help="scenarios per kind")
+    parser.add_argument("--seeds", type=positive_int, default=50, help="scenarios per kind")
     parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--difficulty", default="medium", choices=("easy", "medium", "hard"))
     args = parser.parse_args(argv)

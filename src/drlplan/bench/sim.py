@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from drlplan.bench.common import versions, write_results
+from drlplan.cli_args import positive_float, positive_int
 from drlplan.rl.registration import ENV_ID, register_envs
 
 DEFAULT_SIZES = (1, 16, 256, 1024)
@@ -111,15 +112,13 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit code."""
     parser = argparse.ArgumentParser(prog="drlplan bench sim", description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="output folder for sim.json and sim.md")
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES), help="numbers of envs")
-    parser.add_argument("--beams", type=int, default=36)
-    parser.add_argument("--seconds", type=float, default=0.5, help="minimum duration of each timed window")
-    parser.add_argument("--threads", type=int, default=os.cpu_count(), help="numba threads of the array sim")
-    parser.add_argument("--lidar-poses", type=int, default=40, help="random poses per map for lidar accuracy")
+    parser.add_argument("--sizes", type=positive_int, nargs="+", default=list(DEFAULT_SIZES), help="numbers of envs")
+    parser.add_argument("--beams", type=positive_int, default=36)
+    parser.add_argument("--seconds", type=positive_float, default=0.5, help="minimum duration of each timed window")
+    parser.add_argument("--threads", type=positive_int, default=os.cpu_count(), help="numba threads of the array sim")
+    parser.add_argument("--lidar-poses", type=positive_int, default=40, help="random poses per map for lidar accuracy")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    if min(args.sizes) < 1 or args.beams < 1 or args.threads < 1 or args.seconds <= 0:
-        parser.error("--sizes, --beams and --threads must be positive, --seconds above zero")
 
     register_envs()
     torch_threads = None

@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 
+from drlplan.cli_args import positive_int
 from drlplan.errors import InputError
 
 
@@ -84,23 +85,13 @@ def add_eval_parser(verbs) -> argparse.ArgumentParser:
     p.add_argument("--policy", default=None, help="policy file (.npz); default: the shipped policy")
     p.add_argument("--task", default="default",
                    help="'default' (the policy's training tasks) or a built-in scenario name")
-    p.add_argument("--episodes", type=int, default=1000)
+    p.add_argument("--episodes", type=positive_int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--map-seed", type=int, default=None, help="map pool seed (another one: held-out maps)")
-    p.add_argument("--threads", type=_positive_int, default=1, help="simulator threads")
+    p.add_argument("--threads", type=positive_int, default=1, help="simulator threads")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_eval)
     return p
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 def main(argv: list[str] | None = None) -> int:
