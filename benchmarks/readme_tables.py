@@ -50,12 +50,16 @@ SECTIONS = [
                          "`drlplan bench train --minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125` "
                          "(evaluated every quarter minute). Here the collector process is busy, and SB3 "
                          "trains once every four vector steps. Our SAC on one robot is bound by collecting "
-                         "alone. These five runs are from after PSAC's reverse tasks were held to starts "
-                         "with room to drive away; the tables at 0.1 and 1/32 above are from before:"),
-    ("train_rr1_128_seed1.md", "SB3 and PSAC with seed 1 (`--arms sb3 psac --set seed=1`, otherwise the same):"),
-    ("train_rr1_128_seed2.md", "With seed 2 (`--set seed=2`):"),
-    ("train_rr1_128_seed3.md", "With seed 3:"),
-    ("train_rr1_128_seed4.md", "And with seed 4:"),
+                         "alone. This run is from the Xeon VM, before the simulator tested collisions along "
+                         "each step; the tables at 0.1 and 1/32 above are older still:"),
+    ("train_rr1_128_seed0.md", "SB3 and PSAC, seeds 0 to 4, on the AMD EPYC VM with the code of commit 98e96b0 "
+                               "(collisions tested along each step) — `drlplan bench train --arms sb3 psac "
+                               "--minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125 --set seed=S`, "
+                               "the five runs one after the other. Seed 0:"),
+    ("train_rr1_128_seed1.md", "Seed 1:"),
+    ("train_rr1_128_seed2.md", "Seed 2:"),
+    ("train_rr1_128_seed3.md", "Seed 3:"),
+    ("train_rr1_128_seed4.md", "Seed 4:"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
