@@ -196,3 +196,22 @@ def test_load_missing_or_corrupt_checkpoint_is_one_line_input_error(tmp_path):
     with pytest.raises(InputError, match="not a readable checkpoint") as err:
         SAC.load(bad, gym.make("Pendulum-v1"))
     assert "\n" not in str(err.value)
+
+
+def test_pendulum_benchmark_alternates_which_learner_runs_first(tmp_path, monkeypatch):
+    from drlplan.bench import sac_pendulum
+
+    calls = []
+
+    def recorder(name):
+        def run(seed, steps, episodes):
+            calls.append((seed, name))
+            return {"return": -150.0, "steps_per_s": 100.0, "wall_s": steps / 100.0}
+        return run
+
+    monkeypatch.setattr(sac_pendulum, "run_ours", recorder("ours"))
+    monkeypatch.setattr(sac_pendulum, "run_sb3", recorder("sb3"))
+    assert sac_pendulum.main(["--out", str(tmp_path), "--steps", "10", "--seeds", "5", "6", "7"]) == 0
+    assert calls == [(5, "ours"), (5, "sb3"), (6, "sb3"), (6, "ours"), (7, "ours"), (7, "sb3")]
+    table = (tmp_path / "sac_pendulum.md").read_text()
+    assert "| 6 | -150.0 | 100.0 | -150.0 | 100.0 | SB3 |" in table

@@ -5,7 +5,8 @@
 Both learners use the RL-Zoo settings for Pendulum-v1 (learning rate 1e-3, SAC defaults otherwise: 256x256
 networks, batch 256, buffer 1e6, 100 random steps, one update per step, tau 0.005, gamma 0.99, learned
 temperature) and train ``--steps`` env steps per seed, taking turns seed by seed so that load elsewhere on
-the machine hits both alike. Each trained policy is scored by the mean return of ``--eval-episodes``
+the machine hits both alike; which of the two runs first alternates from seed to seed (ours on the first), so
+that a machine speeding up or slowing down over the run does not favour one. Each trained policy is scored by the mean return of ``--eval-episodes``
 deterministic episodes on held-out seeds. Torch is pinned to ``--threads`` threads (default one) for both,
 and denormal floats are flushed to zero for both, as ``drlplan train`` and ``drlplan bench train`` do.
 Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes ``DIR/sac_pendulum.json`` and
@@ -29,6 +30,7 @@ ENV_ID = "Pendulum-v1"
 RL_ZOO = {"learning_rate": 1e-3}
 EVAL_SEED = 10_000
 TARGET_MEDIAN, TARGET_WORST, TARGET_SPEEDUP = -200.0, -250.0, 1.5
+NAMES = {"ours": "ours", "sb3": "SB3"}
 
 
 def evaluate(predict, episodes: int) -> float:
@@ -77,16 +79,16 @@ def summarise(rows: list[dict], key: str) -> dict:
 def table(rows: list[dict], ours: dict, sb3: dict | None, steps: int, threads: int) -> str:
     lines = [(f"SAC on {ENV_ID}, {steps:,} steps per seed, torch threads: {threads} "
               "(return: mean of deterministic episodes on held-out seeds; denormals flushed for both)"), ""]
-    head = "| seed | ours: return | ours: steps/s |" + (" SB3: return | SB3: steps/s |" if sb3 else "")
-    lines += [head, "|---:|---:|---:|" + ("---:|---:|" if sb3 else "")]
+    head = "| seed | ours: return | ours: steps/s |" + (" SB3: return | SB3: steps/s | ran first |" if sb3 else "")
+    lines += [head, "|---:|---:|---:|" + ("---:|---:|---|" if sb3 else "")]
     for r in rows:
         line = f"| {r['seed']} | {r['ours']['return']:.1f} | {r['ours']['steps_per_s']:.1f} |"
         if sb3:
-            line += f" {r['sb3']['return']:.1f} | {r['sb3']['steps_per_s']:.1f} |"
+            line += f" {r['sb3']['return']:.1f} | {r['sb3']['steps_per_s']:.1f} | {NAMES[r['first']]} |"
         lines.append(line)
     line = f"| median | {ours['median_return']:.1f} | {ours['median_steps_per_s']:.1f} |"
     if sb3:
-        line += f" {sb3['median_return']:.1f} | {sb3['median_steps_per_s']:.1f} |"
+        line += f" {sb3['median_return']:.1f} | {sb3['median_steps_per_s']:.1f} | |"
     lines += [line, ""]
     lines.append(f"Targets: median >= {TARGET_MEDIAN:.0f}: {ours['median_return']:.1f}; every seed >= "
                  f"{TARGET_WORST:.0f}: worst {ours['worst_return']:.1f}" +
@@ -109,13 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)  # denormal floats slow CPU arithmetic; the setting is global, so both share it
     rows = []
-    for seed in args.seeds:
-        row = {"seed": seed, "ours": run_ours(seed, args.steps, args.eval_episodes)}
-        if not args.no_sb3:
-            row["sb3"] = run_sb3(seed, args.steps, args.eval_episodes)
+    for k, seed in enumerate(args.seeds):
+        arms = {"ours": run_ours} if args.no_sb3 else {"ours": run_ours, "sb3": run_sb3}
+        order = list(arms) if k % 2 == 0 else list(arms)[::-1]
+        results = {name: arms[name](seed, args.steps, args.eval_episodes) for name in order}
+        row = {"seed": seed, "first": order[0], **{name: results[name] for name in arms}}
         rows.append(row)
         print(f"seed {seed}: " + ", ".join(f"{k} return {v['return']:.1f} at {v['steps_per_s']:.1f} steps/s"
-                                          for k, v in row.items() if k != "seed"), flush=True)
+                                          for k, v in row.items() if k in ("ours", "sb3")), flush=True)
     ours = summarise(rows, "ours")
     sb3 = None if args.no_sb3 else summarise(rows, "sb3")
     text = table(rows, ours, sb3, args.steps, args.threads)
