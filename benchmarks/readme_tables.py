@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 import re
 from pathlib import Path
 
@@ -52,14 +54,19 @@ SECTIONS = [
                          "trains once every four vector steps. Our SAC on one robot is bound by collecting "
                          "alone. This run is from the Xeon VM, before the simulator tested collisions along "
                          "each step; the tables at 0.1 and 1/32 above are older still:"),
-    ("train_rr1_128_seed0.md", "SB3 and PSAC, seeds 0 to 4, on the AMD EPYC VM with the code of commit 98e96b0 "
-                               "(collisions tested along each step) — `drlplan bench train --arms sb3 psac "
-                               "--minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125 --set seed=S`, "
-                               "the five runs one after the other. Seed 0:"),
-    ("train_rr1_128_seed1.md", "Seed 1:"),
-    ("train_rr1_128_seed2.md", "Seed 2:"),
-    ("train_rr1_128_seed3.md", "Seed 3:"),
-    ("train_rr1_128_seed4.md", "Seed 4:"),
+    ("train_rr1_128_seed*.json", "SB3 and PSAC, seeds 0 to 4, on the AMD EPYC VM with the code of commit "
+                                 "98e96b0 (collisions tested along each step) — `drlplan bench train --arms sb3 "
+                                 "psac --minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125 --set seed=S`, "
+                                 "the five runs one after the other (one table per seed in "
+                                 "`benchmarks/results/train_rr1_128_seed*.md`):"),
+    ("train_h64_seed*.json", "**With a smaller network, [64, 64]** for both arms, seeds 0 to 4 (AMD EPYC VM, code "
+                             "of commit c1e614a) — `drlplan bench train --arms sb3 psac --minutes 8 "
+                             "--eval-minutes 0.25 --set replay_ratio=0.0078125 --set \"hidden=[64, 64]\" --set "
+                             "seed=S`, one after the other (tables in `benchmarks/results/train_h64_seed*.md`; a "
+                             "run that did not reach 90 % within the cap would count as slower than every run "
+                             "that did). An update is cheaper than with [128, 128] (about 4 against 6 ms alone), "
+                             "but both arms need more env steps, and PSAC's median time is longer than with "
+                             "[128, 128]:"),
     ("route.md", "**The policy as a planner** — `drlplan bench route`: the shipped policy rolled out from the "
                  "start only, or from both ends and joined where the halves meet (`drlplan.rl.route`), on 50 "
                  "held-out scenarios of each kind, medium difficulty."),
@@ -69,7 +76,52 @@ SECTIONS = [
 ]
 
 
+def _minutes(row: dict) -> float:
+    """Minutes to 90 % success, or infinity for a run that did not get there within its cap."""
+    return math.inf if row["minutes_to_90"] is None else row["minutes_to_90"]
+
+
+def _shown(minutes: float, cap: float) -> str:
+    return f"not within {cap:g}" if math.isinf(minutes) else f"{minutes:.2f}"
+
+
+def _ratio(sb3: float, psac: float, cap: float) -> str:
+    if math.isinf(psac):
+        return "-"
+    return f"> {cap / psac:.1f}x" if math.isinf(sb3) else f"{sb3 / psac:.2f}x"
+
+
+def seed_table(pattern: str) -> str:
+    """One row per seed of ``bench train --arms sb3 psac`` runs (``pattern`` matches their JSON files): each
+    arm's minutes and env steps to 90 % success, their ratio, and the medians (a run that hit its cap counts
+    as slower than every run that did not)."""
+    runs = sorted(RESULTS.glob(pattern), key=lambda p: json.loads(p.read_text())["config"]["seed"])
+    lines = ["| seed | SB3: minutes to 90 % (env steps) | PSAC: minutes to 90 % (env steps) | SB3 / PSAC |",
+             "|---:|---:|---:|---:|"]
+    times: dict[str, list[float]] = {"sb3": [], "psac": []}
+    cap = 0.0
+    for path in runs:
+        run = json.loads(path.read_text())
+        rows = {r["arm"]: r for r in run["rows"]}
+        cap = run["minutes_cap"]
+        cells = []
+        for arm in ("sb3", "psac"):
+            row = rows[arm]
+            times[arm].append(_minutes(row))
+            best = "" if row["minutes_to_90"] is not None else f", best {100 * row['best_success']:.1f} %"
+            cells.append(f"{_shown(_minutes(row), cap)} ({row['env_steps']:,}{best})")
+        lines.append(f"| {run['config']['seed']} | {cells[0]} | {cells[1]} | "
+                     f"{_ratio(times['sb3'][-1], times['psac'][-1], cap)} |")
+    medians = {arm: sorted(t)[len(t) // 2] if len(t) % 2 else math.nan for arm, t in times.items()}
+    if not any(math.isnan(m) for m in medians.values()):
+        lines.append(f"| median | {_shown(medians['sb3'], cap)} | {_shown(medians['psac'], cap)} | "
+                     f"{_ratio(medians['sb3'], medians['psac'], cap)} |")
+    return "\n".join(lines)
+
+
 def table(name: str) -> str:
+    if name.endswith("*.json"):
+        return seed_table(name)
     text = (RESULTS / name).read_text().strip()
     text = re.sub(r"^Command: `[^`]*`\n\n", "", text)
     if "Per case:" in text:
@@ -80,7 +132,7 @@ def table(name: str) -> str:
 
 def main() -> None:
     readme = (ROOT / "README.md").read_text()
-    body = "\n\n".join(f"{intro}\n\n{table(name)}" for name, intro in SECTIONS if (RESULTS / name).exists())
+    body = "\n\n".join(f"{intro}\n\n{table(name)}" for name, intro in SECTIONS if any(RESULTS.glob(name)))
     head, rest = readme.split(START)
     _, tail = rest.split(END)
     (ROOT / "README.md").write_text(f"{head}{START}\n{body}\n{END}{tail}")
