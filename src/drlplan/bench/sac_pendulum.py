@@ -6,10 +6,10 @@ Both learners use the RL-Zoo settings for Pendulum-v1 (learning rate 1e-3, SAC d
 networks, batch 256, buffer 1e6, 100 random steps, one update per step, tau 0.005, gamma 0.99, learned
 temperature) and train ``--steps`` env steps per seed, taking turns seed by seed so that load elsewhere on
 the machine hits both alike; which of the two runs first alternates from seed to seed (ours on the first), so
-that a machine speeding up or slowing down over the run does not favour one. Each trained policy is scored by the mean return of ``--eval-episodes``
-deterministic episodes on held-out seeds. Torch is pinned to ``--threads`` threads (default one) for both,
-and denormal floats are flushed to zero for both, as ``drlplan train`` and ``drlplan bench train`` do.
-Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes ``DIR/sac_pendulum.json`` and
+that a machine speeding up or slowing down over the run does not favour one. Each trained policy is scored
+by the mean return of ``--eval-episodes`` deterministic episodes on held-out seeds. Torch is pinned to
+``--threads`` threads (default one) for both, and denormal floats are flushed to zero for both, as ``drlplan
+train`` and ``drlplan bench train`` do. Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes ``DIR/sac_pendulum.json`` and
 ``DIR/sac_pendulum.md``.
 """
 
