@@ -9,8 +9,8 @@ the machine hits both alike; which of the two runs first alternates from seed to
 that a machine speeding up or slowing down over the run does not favour one. Each trained policy is scored
 by the mean return of ``--eval-episodes`` deterministic episodes on held-out seeds. Torch is pinned to
 ``--threads`` threads (default one) for both, and denormal floats are flushed to zero for both, as ``drlplan
-train`` and ``drlplan bench train`` do. Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes ``DIR/sac_pendulum.json`` and
-``DIR/sac_pendulum.md``.
+train`` and ``drlplan bench train`` do. Published reference (RL-Zoo): -157 +- 89 at 20k steps. Writes
+``DIR/sac_pendulum.json`` and ``DIR/sac_pendulum.md``.
 """
 
 from __future__ import annotations
