@@ -30,7 +30,6 @@ ENV_ID = "Pendulum-v1"
 RL_ZOO = {"learning_rate": 1e-3}
 EVAL_SEED = 10_000
 TARGET_MEDIAN, TARGET_WORST, TARGET_SPEEDUP = -200.0, -250.0, 1.5
-NAMES = {"ours": "ours", "sb3": "SB3"}
 
 
 def evaluate(predict, episodes: int) -> float:
@@ -48,24 +47,24 @@ def evaluate(predict, episodes: int) -> float:
     return float(np.mean(returns))
 
 
-def run_ours(seed: int, steps: int, episodes: int) -> dict:
-    model = SAC(gym.make(ENV_ID), seed=seed, **RL_ZOO)
+def _train_and_score(model, steps: int, episodes: int, predict) -> dict:
+    """Time ``model.learn(steps)``, then score ``predict(obs) -> action`` by :func:`evaluate`."""
     start = time.perf_counter()
     model.learn(steps)
     wall = time.perf_counter() - start
-    return {"return": evaluate(lambda o: model.predict(o)[0], episodes), "steps_per_s": steps / wall,
-            "wall_s": wall}
+    return {"return": evaluate(predict, episodes), "steps_per_s": steps / wall, "wall_s": wall}
+
+
+def run_ours(seed: int, steps: int, episodes: int) -> dict:
+    model = SAC(gym.make(ENV_ID), seed=seed, **RL_ZOO)
+    return _train_and_score(model, steps, episodes, lambda o: model.predict(o)[0])
 
 
 def run_sb3(seed: int, steps: int, episodes: int) -> dict:
     from stable_baselines3 import SAC as SB3SAC
 
     model = quiet_sb3(SB3SAC("MlpPolicy", gym.make(ENV_ID), seed=seed, device="cpu", **RL_ZOO))
-    start = time.perf_counter()
-    model.learn(steps)
-    wall = time.perf_counter() - start
-    return {"return": evaluate(lambda o: model.predict(o, deterministic=True)[0], episodes),
-            "steps_per_s": steps / wall, "wall_s": wall}
+    return _train_and_score(model, steps, episodes, lambda o: model.predict(o, deterministic=True)[0])
 
 
 def summarise(rows: list[dict], key: str) -> dict:
@@ -84,7 +83,8 @@ def table(rows: list[dict], ours: dict, sb3: dict | None, steps: int, threads: i
     for r in rows:
         line = f"| {r['seed']} | {r['ours']['return']:.1f} | {r['ours']['steps_per_s']:.1f} |"
         if sb3:
-            line += f" {r['sb3']['return']:.1f} | {r['sb3']['steps_per_s']:.1f} | {NAMES[r['first']]} |"
+            first = "SB3" if r["first"] == "sb3" else "ours"
+            line += f" {r['sb3']['return']:.1f} | {r['sb3']['steps_per_s']:.1f} | {first} |"
         lines.append(line)
     line = f"| median | {ours['median_return']:.1f} | {ours['median_steps_per_s']:.1f} |"
     if sb3:
