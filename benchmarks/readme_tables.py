@@ -59,6 +59,10 @@ SECTIONS = [
                                  "psac --minutes 6 --eval-minutes 0.25 --set replay_ratio=0.0078125 --set seed=S`, "
                                  "the five runs one after the other (one table per seed in "
                                  "`benchmarks/results/train_rr1_128_seed*.md`):"),
+    ("train_rr1_128_rerun_seed*.json", "The same five runs again with the code of commit 2f806b9, on a day "
+                                       "the VM ran the simulator's batch 1.72-1.86x faster on two threads "
+                                       "than on one (tables in "
+                                       "`benchmarks/results/train_rr1_128_rerun_seed*.md`):"),
     ("train_h64_seed*.json", "**With a smaller network, [64, 64]** for both arms, seeds 0 to 4 (AMD EPYC VM, code "
                              "of commit c1e614a) — `drlplan bench train --arms sb3 psac --minutes 8 "
                              "--eval-minutes 0.25 --set replay_ratio=0.0078125 --set \"hidden=[64, 64]\" --set "
