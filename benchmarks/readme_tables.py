@@ -89,37 +89,41 @@ def _shown(minutes: float, cap: float) -> str:
     return f"not within {cap:g}" if math.isinf(minutes) else f"{minutes:.2f}"
 
 
-def _ratio(sb3: float, psac: float, cap: float) -> str:
-    if math.isinf(psac):
+def _ratio(base: float, other: float, cap: float) -> str:
+    if math.isinf(other):
         return "-"
-    return f"> {cap / psac:.1f}x" if math.isinf(sb3) else f"{sb3 / psac:.2f}x"
+    return f"> {cap / other:.1f}x" if math.isinf(base) else f"{base / other:.2f}x"
+
+
+ARM_NAMES = {"sb3": "SB3", "sac": "our SAC", "parallel": "PSAC parallel only", "psac": "PSAC"}
 
 
 def seed_table(pattern: str) -> str:
-    """One row per seed of ``bench train --arms sb3 psac`` runs (``pattern`` matches their JSON files): each
-    arm's minutes and env steps to 90 % success, their ratio, and the medians (a run that hit its cap counts
-    as slower than every run that did not)."""
-    runs = sorted(RESULTS.glob(pattern), key=lambda p: json.loads(p.read_text())["config"]["seed"])
-    lines = ["| seed | SB3: minutes to 90 % (env steps) | PSAC: minutes to 90 % (env steps) | SB3 / PSAC |",
-             "|---:|---:|---:|---:|"]
-    times: dict[str, list[float]] = {"sb3": [], "psac": []}
+    """One row per seed of two-arm ``bench train`` runs (``pattern`` matches their JSON files; the first arm is
+    the baseline): each arm's minutes and env steps to 90 % success, their ratio, and the medians (a run that
+    hit its cap counts as slower than every run that did not)."""
+    runs = sorted((json.loads(p.read_text()) for p in RESULTS.glob(pattern)), key=lambda run: run["config"]["seed"])
+    arms = [r["arm"] for r in runs[0]["rows"]]
+    base, other = (ARM_NAMES[a] for a in arms)
+    lines = [f"| seed | {base}: minutes to 90 % (env steps) | {other}: minutes to 90 % (env steps) | "
+             f"{base} / {other} |", "|---:|---:|---:|---:|"]
+    times: dict[str, list[float]] = {arm: [] for arm in arms}
     cap = 0.0
-    for path in runs:
-        run = json.loads(path.read_text())
+    for run in runs:
         rows = {r["arm"]: r for r in run["rows"]}
         cap = run["minutes_cap"]
         cells = []
-        for arm in ("sb3", "psac"):
+        for arm in arms:
             row = rows[arm]
             times[arm].append(_minutes(row))
             best = "" if row["minutes_to_90"] is not None else f", best {100 * row['best_success']:.1f} %"
             cells.append(f"{_shown(_minutes(row), cap)} ({row['env_steps']:,}{best})")
         lines.append(f"| {run['config']['seed']} | {cells[0]} | {cells[1]} | "
-                     f"{_ratio(times['sb3'][-1], times['psac'][-1], cap)} |")
-    medians = {arm: sorted(t)[len(t) // 2] if len(t) % 2 else math.nan for arm, t in times.items()}
-    if not any(math.isnan(m) for m in medians.values()):
-        lines.append(f"| median | {_shown(medians['sb3'], cap)} | {_shown(medians['psac'], cap)} | "
-                     f"{_ratio(medians['sb3'], medians['psac'], cap)} |")
+                     f"{_ratio(times[arms[0]][-1], times[arms[1]][-1], cap)} |")
+    medians = [sorted(t)[len(t) // 2] if len(t) % 2 else math.nan for t in times.values()]
+    if not any(math.isnan(m) for m in medians):
+        lines.append(f"| median | {_shown(medians[0], cap)} | {_shown(medians[1], cap)} | "
+                     f"{_ratio(medians[0], medians[1], cap)} |")
     return "\n".join(lines)
 
 
