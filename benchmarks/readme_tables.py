@@ -63,6 +63,13 @@ SECTIONS = [
                                        "the VM ran the simulator's batch 1.72-1.86x faster on two threads "
                                        "than on one (tables in "
                                        "`benchmarks/results/train_rr1_128_rerun_seed*.md`):"),
+    ("train_rr1_128_ablation_seed*.json", "**The ablation at this replay ratio**: PSAC with its parallel "
+                                          "collector only against full PSAC (parallel + bidirectional), both "
+                                          "arms in one run per seed, code of commit 2f806b9 — `drlplan bench "
+                                          "train --arms parallel psac --minutes 6 --eval-minutes 0.25 --set "
+                                          "replay_ratio=0.0078125 --set seed=S`, seeds 0 to 4 one after the "
+                                          "other (tables in "
+                                          "`benchmarks/results/train_rr1_128_ablation_seed*.md`):"),
     ("train_h64_seed*.json", "**With a smaller network, [64, 64]** for both arms, seeds 0 to 4 (AMD EPYC VM, code "
                              "of commit c1e614a) — `drlplan bench train --arms sb3 psac --minutes 8 "
                              "--eval-minutes 0.25 --set replay_ratio=0.0078125 --set \"hidden=[64, 64]\" --set "
