@@ -10,6 +10,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 START, END = "<!-- benchmarks:start -->", "<!-- benchmarks:end -->"
+#: How the seed tables name the arms of `drlplan bench train`.
+ARM_NAMES = {"sb3": "SB3", "sac": "our SAC", "parallel": "PSAC parallel only", "psac": "PSAC"}
 
 SECTIONS = [
     ("geometry.md", "**Geometry** — `drlplan bench geometry`: Reeds-Shepp / Dubins lengths for 100,000 random "
@@ -100,9 +102,6 @@ def _ratio(base: float, other: float, cap: float) -> str:
     if math.isinf(other):
         return "-"
     return f"> {cap / other:.1f}x" if math.isinf(base) else f"{base / other:.2f}x"
-
-
-ARM_NAMES = {"sb3": "SB3", "sac": "our SAC", "parallel": "PSAC parallel only", "psac": "PSAC"}
 
 
 def seed_table(pattern: str) -> str:
