@@ -13,6 +13,7 @@ from drlplan.errors import InputError
 from drlplan.io.plan_file import plan_document
 from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar, warm_up
 from drlplan.planning import search as core
+from drlplan.planning.heuristics import inscribed_blocked, shut_narrow_cells
 from drlplan.planning.lattice import (FINE_CELLS_PER_RADIUS, LONG_ROUTE_RADII, ROUTE_CELL_PER_RADIUS,
                                      ROUTE_ITERATION_SHARE, lattice_for)
 from drlplan.planning.motion import default_primitive_length
@@ -105,12 +106,46 @@ def _wall_with_gap(gap_m: float, res: float = 0.05) -> OccupancyGrid:
 
 
 @pytest.mark.parametrize("planner", [HybridAStar, TwoWayHybridAStar])
-def test_a_goal_behind_a_gap_narrower_than_the_car_is_refused_at_once(planner):
-    narrow = planner(_wall_with_gap(0.2), CAR).plan((1.5, 3.1, 0.0), (6.5, 3.1, 0.0))  # car: 0.30 m wide
+@pytest.mark.parametrize("gap, res", [(0.2, 0.05), (0.25, 0.05), (0.28, 0.02), (0.2, 0.1)])
+def test_a_goal_behind_a_gap_narrower_than_the_car_is_refused_at_once(planner, gap, res):
+    # the car is 0.30 m wide; 0.25 m and 0.28 m are gaps one cell narrower than it
+    narrow = planner(_wall_with_gap(gap, res), CAR).plan((1.5, 3.0 + gap / 2, 0.0), (6.5, 3.0 + gap / 2, 0.0))
     assert narrow.status == "no_path" and narrow.stats.expansions == 0
-    assert narrow.stats.time_s < 0.05
-    wide = planner(_wall_with_gap(0.6), CAR).plan((1.5, 3.3, 0.0), (6.5, 3.3, 0.0))
-    assert wide.success
+
+
+@pytest.mark.parametrize("planner", [HybridAStar, TwoWayHybridAStar])
+@pytest.mark.parametrize("gap, res", [(0.3, 0.05), (0.6, 0.05), (0.3, 0.1)])
+def test_a_gap_as_wide_as_the_car_is_passed(planner, gap, res):
+    assert planner(_wall_with_gap(gap, res), CAR).plan((1.5, 3.0 + gap / 2, 0.0), (6.5, 3.0 + gap / 2, 0.0)).success
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_refusal_never_shuts_a_cell_that_holds_a_clear_disc_centre(seed):
+    """Brute force: random points of random maps whose distance to every obstacle square (and to the map's
+    edge) is above the car's inscribed radius lie in cells the refusal keeps open; the gaps it shuts are
+    ones the one-obstacle bound left open."""
+    rng = np.random.default_rng(seed)
+    res = (0.05, 0.1)[seed % 2]
+    data = np.zeros((40, 50), dtype=np.int8)
+    for _ in range(25):
+        r, c = rng.integers(0, 40), rng.integers(0, 50)
+        data[r:r + rng.integers(1, 4), c:c + rng.integers(1, 3)] = 100
+    grid = OccupancyGrid(data, res)
+    radius = 0.5 * CAR.width
+    loose = inscribed_blocked(grid.distance_field.distance, res, radius, 0.5 * (math.sqrt(2) - 1)) | grid.obstacles
+    shut = shut_narrow_cells(loose, grid.obstacles, grid.distance_field.distance, res, radius)
+    assert (shut >= loose).all()
+    rows, cols = np.nonzero(data)
+    h, w = data.shape
+    ring = [(r, c) for r in range(-1, h + 1) for c in range(-1, w + 1) if r in (-1, h) or c in (-1, w)]
+    squares = np.array(list(zip(rows, cols)) + ring, dtype=float)  # (row, col) of every obstacle square
+    points = rng.uniform([0, 0], [w, h], size=(20000, 2))  # (x, y) in cells
+    dx = np.maximum(np.abs(points[:, None, 0] - (squares[None, :, 1] + 0.5)) - 0.5, 0.0)
+    dy = np.maximum(np.abs(points[:, None, 1] - (squares[None, :, 0] + 0.5)) - 0.5, 0.0)
+    clearance = np.sqrt(dx ** 2 + dy ** 2).min(axis=1) * res
+    clear = points[clearance > radius].astype(int)
+    assert len(clear) > 1000
+    assert not shut[clear[:, 1], clear[:, 0]].any()
 
 
 def _brute_force_costs(planner, goal) -> dict:

@@ -110,16 +110,74 @@ def inscribed_blocked(distance: np.ndarray, resolution: float, inscribed_radius:
 
 class FreeRegions:
     """The 4-connected regions of a blocked mask (8-connected moves without corner cutting join the same
-    cells), for a constant-time answer to "can any path join these two cells?"."""
+    cells), for a constant-time answer to "can any path join these two points?"."""
 
-    def __init__(self, blocked: np.ndarray):
+    def __init__(self, blocked: np.ndarray, resolution: float, origin: tuple[float, float]):
         self.labels, self.count = ndimage.label(~blocked)
+        self.resolution, self.origin = resolution, origin
 
-    def joined(self, a: tuple[int, int], b: tuple[int, int]) -> bool:
-        """Whether cells ``a`` and ``b`` (col, row) are free and in one region."""
+    def joined(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+        """Whether world points ``a`` and ``b`` lie in free cells of one region."""
         h, w = self.labels.shape
-        found = [int(self.labels[r, c]) if 0 <= r < h and 0 <= c < w else 0 for c, r in (a, b)]
+        found = []
+        for x, y in (a, b):
+            c = int(math.floor((x - self.origin[0]) / self.resolution))
+            r = int(math.floor((y - self.origin[1]) / self.resolution))
+            found.append(int(self.labels[r, c]) if 0 <= r < h and 0 <= c < w else 0)
         return found[0] != 0 and found[0] == found[1]
+
+
+#: :func:`shut_narrow_cells` looks this many cells around a cell at most; cars wider than this many cells gain
+#: too little from it (its sub-cell of gap width) for the cost of the look.
+NARROW_CHECK_MAX_CELLS = 8
+
+
+def shut_narrow_cells(blocked: np.ndarray, obstacles: np.ndarray, distance: np.ndarray, resolution: float,
+                      inscribed_radius: float) -> np.ndarray:
+    """``blocked`` with the cells :func:`inscribed_blocked`'s one-obstacle bound leaves open but that no clear
+    disc's centre can be in, found from all obstacle squares around the cell.
+
+    The bound of :func:`inscribed_blocked` adds a half cell diagonal for the point's place in its cell, so a
+    gap up to a cell narrower than the car stays open to it and a goal behind it is searched for until the
+    limits. Here each quarter of a cell is bounded by its centre's distance to the nearest obstacle square
+    around it, plus the quarter's half diagonal; a cell is shut when every quarter's bound is below the
+    radius, which closes gaps more than a fifth of a cell narrower than the car (grid-aligned ones).
+    """
+    reach = math.ceil(inscribed_radius / resolution + 0.5 * SQRT2)
+    if reach > NARROW_CHECK_MAX_CELLS:
+        return blocked
+    out = blocked.copy()
+    _shut_narrow_cells(out, obstacles, distance, resolution, inscribed_radius, reach)
+    return out
+
+
+@njit(cache=True)
+def _shut_narrow_cells(blocked, obstacles, distance, res, radius, reach):
+    h, w = blocked.shape
+    quarter = 0.25 * SQRT2  # a quarter cell's half diagonal, in cells
+    limit = radius / res - quarter  # every quarter's distance below this: no clear centre in the cell
+    band = radius / res + 0.5 * SQRT2  # cells at least this far (centre to centre) keep a clear centre
+    best = np.empty(4)
+    for r in range(h):
+        for c in range(w):
+            if blocked[r, c] or distance[r, c] / res >= band:
+                continue
+            best[:] = np.inf
+            for rr in range(max(r - reach, -1), min(r + reach, h) + 1):
+                for cc in range(max(c - reach, -1), min(c + reach, w) + 1):
+                    # cells past the map's edge are obstacles (as in the distance field)
+                    if 0 <= rr < h and 0 <= cc < w and not obstacles[rr, cc]:
+                        continue
+                    for k in range(4):
+                        qy = r + 0.25 * (2 * (k // 2) - 1)
+                        qx = c + 0.25 * (2 * (k % 2) - 1)
+                        dx = max(abs(qx - cc) - 0.5, 0.0)
+                        dy = max(abs(qy - rr) - 0.5, 0.0)
+                        d = math.sqrt(dx * dx + dy * dy)
+                        if d < best[k]:
+                            best[k] = d
+            if best.max() < limit:
+                blocked[r, c] = True
 
 
 @njit(cache=True, inline="always")
@@ -267,13 +325,18 @@ class HeuristicGrid:
         # A map rasterised from polygons marks every cell a polygon touches, up to a cell diagonal beyond the
         # outline the paths are checked against: there the slack is 1.5 diagonals.
         slack = 1.5 * SQRT2 if grid.polygons else 0.5 * (SQRT2 - 1.0)
-        blocked = inscribed_blocked(grid.distance_field.distance, grid.resolution,
-                                    0.5 * min(vehicle.width, vehicle.length), slack) | grid.obstacles
-        factor = coarsening(grid.resolution, 0.5 * min(vehicle.width, vehicle.length)) if downsample else 1
+        radius = 0.5 * min(vehicle.width, vehicle.length)
+        blocked = inscribed_blocked(grid.distance_field.distance, grid.resolution, radius, slack) | grid.obstacles
+        factor = coarsening(grid.resolution, radius) if downsample else 1
         self.resolution = grid.resolution * factor
         self.origin = (grid.origin[0], grid.origin[1])
         self.blocked = coarsen_all(blocked, factor)
-        self.regions = FreeRegions(self.blocked)
+        # The refusal looks at the map's own cells, where gaps narrower than the car are shut; the coarse
+        # grid's 2D search keeps the one-obstacle bound, which its coarsening hides anyway.
+        if not grid.polygons:
+            blocked = shut_narrow_cells(blocked, grid.obstacles, grid.distance_field.distance, grid.resolution,
+                                        radius)
+        self.regions = FreeRegions(blocked, grid.resolution, self.origin)
         self._searches: dict[tuple[int, int], ObstacleHeuristic] = {}
 
     def cell(self, x: float, y: float) -> tuple[int, int]:

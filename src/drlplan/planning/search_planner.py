@@ -135,7 +135,7 @@ class SearchPlanner:
             return None
         hg = self.heuristic_grid
         start_cell, goal_cell = hg.cell(*self._centre(start)), hg.cell(*self._centre(goal))
-        if not hg.regions.joined(start_cell, goal_cell) or \
+        if not hg.regions.joined(self._centre(start), self._centre(goal)) or \
                 hg.search(goal_cell, start_cell).distance(*start_cell) <= LONG_ROUTE_RADII * self.radius:
             return None
         if self._route_planner is None:
@@ -235,7 +235,7 @@ class SearchPlanner:
         closed[:, 0] = False  # the roots
         hg = self.heuristic_grid
         start_cell, goal_cell = hg.cell(*self._centre(start)), hg.cell(*self._centre(goal))
-        joined = hg.regions.joined(start_cell, goal_cell)
+        joined = hg.regions.joined(self._centre(start), self._centre(goal))
         wavefront = hg.search(goal_cell, start_cell)
         bridge = p.bridge_radius or 4.0 * self.radius
         xmin, xmax, ymin, ymax = g.extent
