@@ -142,11 +142,12 @@ def first_table(text: str, name: str) -> str:
             ompl = any("| ompl-" in row for row in rows)
             block = "\n".join(row for row in rows if "| ompl-" not in row)
         kept.append(block)
+    link = f"[`benchmarks/results/{name}`](benchmarks/results/{name})"
     if ompl:
-        kept.append("OMPL's AORRTC, RRT* and BIT* ran in the same run with the same footprint check; their rows are in "
-                    "the results file.")
-    if tables > 1 or "Per case:" in text or ompl:
-        kept.append(f"More tables: [`benchmarks/results/{name}`](benchmarks/results/{name}).")
+        kept.append(f"OMPL's AORRTC, RRT* and BIT* ran in the same run with the same footprint check; their rows and "
+                    f"the further tables: {link}.")
+    elif tables > 1 or "Per case:" in text:
+        kept.append(f"More tables: {link}.")
     return "\n\n".join(b.strip() for b in kept if b.strip())
 
 

@@ -93,4 +93,4 @@ def test_bench_route_writes_results(tmp_path):
         rows = [r for r in result["rows"] if r["kind"] == s["kind"] and r["bidirectional"] == s["bidirectional"]]
         assert s["success"] == sum(r["status"] == "success" for r in rows)
         assert s["bidirectional"] or s["joined"] == 0  # only two halves can be joined
-    assert "| scenario | rollout |" in (tmp_path / "route.md").read_text()
+    assert "| scenario | both ends: success |" in (tmp_path / "route.md").read_text()

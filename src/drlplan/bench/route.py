@@ -53,13 +53,19 @@ def summarise(rows: list[dict]) -> list[dict]:
 
 
 def table(summary: list[dict], command: str) -> str:
+    """One row per scenario kind: the rollout from both ends beside the rollout from the start only."""
     lines = [f"Command: `{command}`", "",
-             "| scenario | rollout | success | joined | median route length | median time |",
-             "|---|---|---:|---:|---:|---:|"]
-    for s in summary:
-        length = f"{s['median_length']:.2f} m" if s["median_length"] is not None else "—"
-        lines.append(f"| {s['kind']} | {'both ends' if s['bidirectional'] else 'start only'} | "
-                     f"{s['success']}/{s['cases']} | {s['joined']} | {length} | {s['median_time_ms']:.1f} ms |")
+             "| scenario | both ends: success | joined | median length | median time "
+             "| start only: success | median length | median time |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for kind in dict.fromkeys(s["kind"] for s in summary):
+        both, start = (next(s for s in summary if s["kind"] == kind and s["bidirectional"] == b) for b in (True, False))
+        cells = []
+        for s in (both, start):
+            length = f"{s['median_length']:.2f} m" if s["median_length"] is not None else "—"
+            joined = [str(s["joined"])] if s is both else []
+            cells += [f"{s['success']}/{s['cases']}", *joined, length, f"{s['median_time_ms']:.1f} ms"]
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
