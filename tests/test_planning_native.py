@@ -74,6 +74,25 @@ def test_a_long_route_searches_the_route_lattice_and_a_set_cell_is_kept():
     assert doc["params"]["derived"] == pytest.approx(result.stats.lattice)
 
 
+@pytest.mark.parametrize("seed", range(2))
+def test_the_weighted_route_search_expands_far_less_for_a_path_within_its_factor(seed):
+    rng = np.random.default_rng(seed)
+    res = 0.05
+    data = boxed(30.0, 30.0, res)
+    for _ in range(120):  # blocks of 0.2-1.5 m, as on Nav2's 100by100 maps
+        r, c = rng.integers(20, 580, 2)
+        data[r:r + rng.integers(4, 30), c:c + rng.integers(4, 30)] = 100
+    data[10:40, 10:40] = data[560:590, 560:590] = 0
+    grid = OccupancyGrid(data, res)
+    plain, weighted = (TwoWayHybridAStar(grid, CAR, route_heuristic_weight=w).plan((1.0, 1.0, 0.3), (28.5, 28.5, 2.0))
+                       for w in (1.0, 1.05))
+    assert plain.success and weighted.success
+    for result in (plain, weighted):
+        assert result.stats.lattice["xy_resolution"] == pytest.approx(ROUTE_CELL_PER_RADIUS * CAR.min_turning_radius)
+    assert weighted.stats.expansions * 3 < plain.stats.expansions
+    assert weighted.metrics["length"] <= 1.05 * plain.metrics["length"]
+
+
 def test_the_fine_lattice_takes_over_when_the_route_lattice_spends_its_share():
     # a chicane of two walls with 0.4 m gaps: the route lattice's 0.18 m cells find no way through
     res = 0.05

@@ -11,7 +11,9 @@ crosses it in a few thousand, but is too coarse for the manoeuvres of a tight pa
 * the **route** lattice, ``ROUTE_CELL_PER_RADIUS * R``, for problems whose 2D distance from start to goal
   exceeds ``LONG_ROUTE_RADII * R``; when it finds no path within ``ROUTE_ITERATION_SHARE`` of
   ``max_iterations`` (a passage its cells are too coarse for), the fine lattice searches again within the
-  limits left (coarse to fine).
+  limits left (coarse to fine). Its open lists order nodes by cost plus ``route_heuristic_weight`` times the
+  heuristic: with plain A*, the turn penalties put every state of a band metres wide along a 100 m route
+  inside the f-bound.
 
 Heading bins stay ``angle_quantization_bins``; the primitive length, unless set, follows Nav2's rule on the
 lattice's cell (see :func:`~drlplan.planning.motion.default_primitive_length`). Every lattice parameter the

@@ -54,6 +54,10 @@ class PlannerParams:
         "search cell size; None: derived from the car (planning.lattice): R / 32 but at least the map's cell, and "
         "0.3 R for routes longer than 20 R (then R / 32 again if that finds no path); collision stays exact at "
         "the map's resolution either way, and a result's stats.lattice says which lattice it came from"))
+    route_heuristic_weight: float = number(1.05, at_least=1, doc=(
+        "the long-route lattice orders its open lists by cost + weight * heuristic: a path within this factor of "
+        "that lattice's cheapest, found with 5-8x fewer expansions on the 100by100 maps (turn penalties make "
+        "plain A* expand a band metres wide along a long route); 1: A*"))
     steering_bins: int = integer(1, at_least=1, doc="curvatures per side: 1 gives hard left / straight / hard right")
     primitive_length: float | None = number(None, above=0, optional=True, unit="m", doc=(
         "None: Nav2's choice on the lattice's cell (chord >= sqrt(2) cells, whole heading bins); setting it (or "

@@ -116,6 +116,7 @@ class SearchSettings(NamedTuple):
     goal_tree_probe: float  # start-tree expansions before the goal tree grows
     centre_offset: float  # m from the rear axle to the footprint's centre, where the 2D heuristic is read
     start_distance: float  # m; the 2D wavefront's distance from the goal to the start
+    heuristic_weight: float  # the open lists order nodes by cost + weight * heuristic (1: A*)
 
 
 class Trees(NamedTuple):
@@ -677,7 +678,7 @@ def run_search(trees, start_cells, goal_cells, counts, candidates, wavefront, co
             closed[t, k] = False
             tree_counts[t].nodes = k + 1
             cells[nkey] = k
-            _heap_push(heap_keys, heap_nodes, tree_counts, t, ng + h, k)
+            _heap_push(heap_keys, heap_nodes, tree_counts, t, ng + settings.heuristic_weight * h, k)
             _bucket_add(partners, partner_counts, t, _bucket_index(nx, ny, grid), k)
             if t == 0 and h < nodes[0, tree_counts[0].closest].heuristic:
                 tree_counts[0].closest = k

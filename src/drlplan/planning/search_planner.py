@@ -261,7 +261,8 @@ class SearchPlanner:
             max_iterations=p.max_iterations if max_iterations is None else max(1, max_iterations),
             candidate_expansion_factor=float(factor),
             candidate_gap_tolerance=float(p.candidate_gap_tolerance), goal_tree_share=float(share),
-            goal_tree_probe=0.0, centre_offset=self.centre_offset, start_distance=0.0)
+            goal_tree_probe=0.0, centre_offset=self.centre_offset, start_distance=0.0,
+            heuristic_weight=float(p.route_heuristic_weight) if self._is_route else 1.0)
         for t, pose in ((0, start), (1, goal)):
             key = core.cell_key(pose[0], pose[1], pose[2], grid)
             h = math.inf
@@ -273,7 +274,7 @@ class SearchPlanner:
             trees.counts[t]["nodes"] = 1
             core.add_cell((start_cells, goal_cells)[t], key, 0)
             if t in self.grown_trees:
-                core.push_root(trees, t, h)
+                core.push_root(trees, t, settings.heuristic_weight * h)
             if t == 0:
                 # The goal tree starts growing once the start tree has had two analytic shots, so that
                 # easy problems cost what one-way Hybrid A* costs.
