@@ -159,7 +159,8 @@ MORE_HEAD = ("# More benchmark tables\n\nThe further suites of the README's benc
 
 
 def section(name: str, intro: str) -> str:
-    return f"{intro}\n\n{table(name)}\n\n{provenance_line(name)}"
+    """A benchmark's intro with the provenance of its results under it, then its table."""
+    return f"{intro}\n{provenance_line(name)}\n\n{table(name)}"
 
 
 def main() -> None:
