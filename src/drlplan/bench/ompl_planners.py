@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from drlplan.io.bag import directions_from_motion
 from drlplan.planning.metrics import path_metrics
 from drlplan.world.collision import FootprintChecker
 
@@ -68,15 +69,6 @@ def plan_with_ompl(name: str, grid, vehicle, start, goal, time_limit: float, see
     path.interpolate(max(2, int(math.ceil(path.length() / 0.05))))
     poses = np.array([[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()]
                       for i in range(path.getStateCount())])
-    metrics = path_metrics(_with_directions(poses))
+    metrics = path_metrics(np.column_stack([poses, directions_from_motion(poses)]))
     return {"planner": f"ompl-{name}", "status": "success", "time_s": elapsed, "length": path.length(),
             "cusps": metrics["cusps"]}
-
-
-def _with_directions(poses: np.ndarray) -> np.ndarray:
-    """Direction flags from the motion between poses (forward when it follows the heading)."""
-    d = np.diff(poses[:, :2], axis=0)
-    ahead = d[:, 0] * np.cos(poses[:-1, 2]) + d[:, 1] * np.sin(poses[:-1, 2])
-    flags = np.where(ahead >= 0, 1.0, -1.0)
-    flags = np.concatenate([flags, flags[-1:]])
-    return np.column_stack([poses, flags])
