@@ -44,6 +44,44 @@ def test_every_writer_makes_0644_files_under_umask_022(tmp_path, umask_022):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint.pt", "path.csv", "policy.npz", "summary.json"]
 
 
+def test_maps_scenarios_configs_pictures_and_results_are_written_atomically(tmp_path, umask_022, monkeypatch):
+    from drlplan.bench.common import write_results
+    from drlplan.rl.train_config import TrainConfig
+    from drlplan.sim.render import save_gif
+    from drlplan.viz import save_map_picture
+    from drlplan.world.ros_map import load_ros_map, save_ros_map
+    from drlplan.world import load_scenario
+    from drlplan.world.scenario_file import save_scenario
+    from drlplan.world.scenarios import make_scenario
+
+    import drlplan.io.atomic as atomic
+
+    scn = make_scenario("pocket", 1)
+    calls = []
+    real = atomic.write_atomic
+
+    def counted(path, write):
+        calls.append(os.path.basename(path))
+        return real(path, write)
+
+    for module in ("drlplan.world.ros_map", "drlplan.viz", "drlplan.sim.render"):
+        monkeypatch.setattr(f"{module}.write_atomic", counted)
+    monkeypatch.setattr(atomic, "write_atomic", counted)  # the text and JSON writers look it up here
+    yaml_path, pgm_path = save_ros_map(scn.grid, tmp_path / "map.yaml")
+    written = [yaml_path, pgm_path,
+               save_scenario(scn, tmp_path / "scenario.json", map_ref="map.yaml"),
+               TrainConfig().save(tmp_path / "config.yaml"),
+               save_map_picture(scn.grid, tmp_path / "map.png"),
+               save_gif([np.zeros((4, 4, 3), dtype=np.uint8)] * 2, tmp_path / "run.gif")]
+    write_results(tmp_path, "bench", {"rows": []}, "| a |")
+    assert sorted(calls) == sorted(["map.pgm", "map.yaml", "scenario.json", "config.yaml", "map.png", "run.gif",
+                                    "bench.json", "bench.md"])
+    assert [mode(p) for p in written] == [0o644] * 6
+    assert np.array_equal(load_ros_map(yaml_path).obstacles, scn.grid.obstacles)
+    assert load_scenario(tmp_path / "scenario.json").goal == pytest.approx(scn.goal)
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
 def test_the_mode_follows_the_umask(tmp_path):
     old = os.umask(0o077)
     try:

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from drlplan.errors import InputError
+from drlplan.io.atomic import write_atomic
 from drlplan.world.grid import OccupancyGrid
 
 # Occupancy shown as in RViz's "map" scheme: free light, occupied dark, unknown mid grey.
@@ -65,8 +66,7 @@ def _save(fig, out: str | Path) -> Path:
     formats = fig.canvas.get_supported_filetypes()
     if out.suffix.lower().lstrip(".") not in formats:
         raise InputError(f"{out}: pictures are written as {', '.join('.' + f for f in sorted(formats))}")
-    fig.savefig(out)
-    return out
+    return write_atomic(out, lambda fh: fig.savefig(fh, format=out.suffix.lower().lstrip(".")))
 
 
 def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, start=None, goal=None,

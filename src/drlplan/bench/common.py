@@ -12,6 +12,8 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+from drlplan.io.atomic import write_text_atomic
+
 
 def quiet_sb3(model):
     """``model`` (a Stable-Baselines3 algorithm) with a logger that writes nothing: its default one makes an
@@ -87,5 +89,5 @@ def write_results(out_dir: str | Path, stem: str, payload: dict, table: str) -> 
     table) into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{stem}.json").write_text(json.dumps({"provenance": provenance(), **payload}, indent=2) + "\n")
-    (out / f"{stem}.md").write_text(table + "\n")
+    write_text_atomic(json.dumps({"provenance": provenance(), **payload}, indent=2) + "\n", out / f"{stem}.json")
+    write_text_atomic(table + "\n", out / f"{stem}.md")

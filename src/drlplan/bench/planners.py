@@ -34,7 +34,7 @@ from drlplan.bench.planner_cases import NAV2_MAPS, native_cases, pythonrobotics_
 from drlplan.bench.ompl_planners import OMPL_PLANNERS, ompl_available, plan_with_ompl
 from drlplan.cli.args import ArgumentParser, positive_float, positive_int
 from drlplan.errors import InputError
-from drlplan.io.atomic import write_json_atomic
+from drlplan.io.atomic import write_json_atomic, write_text_atomic
 from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar, warm_up
 from drlplan.vehicle import get_vehicle
 
@@ -259,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
         write_json_atomic({"suite": suite, "rows": rows, "summary": summary, "repeats": repeats,
                            "threads": 1, "versions": versions("numpy", "numba", "ompl", "drlplan")},
                           args.out / f"planners_{suite}.json")
-        (args.out / f"planners_{suite}.md").write_text(md)
+        write_text_atomic(md, args.out / f"planners_{suite}.md")
     return 0
 
 

@@ -89,10 +89,14 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+def write_text_atomic(text: str, path: str | Path) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` with :func:`write_atomic`."""
+    return write_atomic(path, lambda fh: fh.write(text.encode()))
+
+
 def write_json_atomic(doc: dict, path: str | Path) -> Path:
     """Write ``doc`` (made :func:`json_safe`) as indented JSON to ``path`` with :func:`write_atomic`."""
-    text = json.dumps(json_safe(doc), indent=1) + "\n"
-    return write_atomic(path, lambda fh: fh.write(text.encode()))
+    return write_text_atomic(json.dumps(json_safe(doc), indent=1) + "\n", path)
 
 
 def remove_stale_temps(folder: str | Path) -> list[Path]:

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from drlplan.errors import InputError
+from drlplan.io.atomic import write_text_atomic
 from drlplan.io.files import parse_yaml
 from drlplan.sim.config import SimConfig
 from drlplan.validation import Invalid, flag, from_mapping, integer, number, rule, validate
@@ -104,9 +105,7 @@ class TrainConfig:
 
     def save(self, path: str | Path) -> Path:
         """Write the resolved config as YAML."""
-        path = Path(path)
-        path.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
-        return path
+        return write_text_atomic(yaml.safe_dump(self.to_dict(), sort_keys=False), path)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> TrainConfig:

@@ -11,6 +11,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from drlplan.errors import InputError
+from drlplan.io.atomic import write_atomic
 from drlplan.sim.lidar import beam_angles
 
 #: Target length (pixels) of a frame's longer side; maps are scaled by a whole number of pixels per cell.
@@ -119,5 +120,5 @@ def save_gif(frames: list[np.ndarray], path: str | Path, fps: float = 10.0) -> P
         canvas = np.full((height, width, 3), 255, dtype=np.uint8)
         canvas[:f.shape[0], :f.shape[1]] = f
         images.append(Image.fromarray(canvas))
-    images[0].save(path, save_all=True, append_images=images[1:], duration=max(20, round(1000 / fps)), loop=0)
-    return path
+    return write_atomic(path, lambda fh: images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
+                                                        duration=max(20, round(1000 / fps)), loop=0))

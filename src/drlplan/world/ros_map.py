@@ -26,6 +26,7 @@ from PIL import Image, UnidentifiedImageError
 from PIL.Image import DecompressionBombError, DecompressionBombWarning
 
 from drlplan.errors import InputError
+from drlplan.io.atomic import write_atomic, write_text_atomic
 from drlplan.io.files import read_yaml
 from drlplan.world.grid import OccupancyGrid, cell_limit, check_map_size
 
@@ -196,16 +197,15 @@ def save_ros_map(grid: OccupancyGrid, yaml_path: str | Path) -> tuple[Path, Path
     yaml_path = Path(yaml_path)
     if yaml_path.suffix not in (".yaml", ".yml"):
         raise InputError(f"{yaml_path}: output map must end in .yaml")
-    yaml_path.parent.mkdir(parents=True, exist_ok=True)
     pgm_path = yaml_path.with_suffix(".pgm")
     data = grid.data.astype(np.int16)
     pixels = np.full(data.shape, 205, dtype=np.uint8)
     pixels[(data >= 0) & (data <= round(SAVE_FREE_THRESH * 100))] = 254
     pixels[data >= round(SAVE_OCCUPIED_THRESH * 100)] = 0
-    Image.fromarray(pixels[::-1]).save(pgm_path)
+    write_atomic(pgm_path, lambda fh: Image.fromarray(pixels[::-1]).save(fh, format="PPM"))  # mode L: a P5 PGM
     x, y, yaw = grid.origin
     text = (f"image: {pgm_path.name}\nmode: trinary\nresolution: {grid.resolution!r}\n"
             f"origin: [{x!r}, {y!r}, {yaw!r}]\nnegate: 0\n"
             f"occupied_thresh: {SAVE_OCCUPIED_THRESH}\nfree_thresh: {SAVE_FREE_THRESH}\n")
-    yaml_path.write_text(text)
+    write_text_atomic(text, yaml_path)
     return yaml_path, pgm_path

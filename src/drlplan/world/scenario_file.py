@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from drlplan.errors import InputError
+from drlplan.io.atomic import write_text_atomic
 from drlplan.io.files import read_json
 from drlplan.vehicle import PRESETS, Vehicle, get_vehicle
 from drlplan.world.scenario import BUILTIN_PREFIX, Pose, Scenario
@@ -115,6 +116,4 @@ def save_scenario(scenario: Scenario, path: str | Path, map_ref: str | None = No
     vehicle_doc = vehicle.name if PRESETS.get(vehicle.name) == vehicle else asdict(vehicle)
     doc = {"name": scenario.name, "map": ref, "start": list(scenario.start), "goal": list(scenario.goal),
            "vehicle": vehicle_doc, "seed": scenario.seed}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
-    return path
+    return write_text_atomic(json.dumps(doc, indent=2) + "\n", path)
