@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -88,3 +91,27 @@ def test_tracker_distances_scale_with_the_car():
     assert b.regulated_linear_scaling_min_radius == pytest.approx(a.regulated_linear_scaling_min_radius * ratio,
                                                                   rel=1e-3)
     assert b.regulated_linear_scaling_min_speed > a.regulated_linear_scaling_min_speed
+
+
+def test_a_yaw_tolerance_asked_is_met_at_the_end():
+    scn = make_scenario("parking", 0)
+    run = navigate(scn, NavConfig(goal_radius=0.25, goal_yaw_tolerance=0.25, time_limit=40.0))
+    assert run["status"] == SUCCESS, (run["status"], run["reason"])
+    _, x, y, theta = run["trajectory"][-1][:4]
+    position, yaw = math.hypot(x - scn.goal[0], y - scn.goal[1]), abs(math.remainder(theta - scn.goal[2], math.tau))
+    assert position <= 0.25 and yaw <= 0.25
+    assert run["final_position_error_m"] == pytest.approx(position)
+    assert run["final_yaw_error_rad"] == pytest.approx(yaw)
+
+
+def test_after_the_warm_up_a_first_run_has_no_slow_first_cycles():
+    # Loading the cycle's kernels once put some 20 ms of CPU into the first cycles of a process's first run.
+    script = ("from drlplan.nav.warmup import warm_up\n"
+              "from drlplan.nav.runner import NavConfig, navigate\n"
+              "from drlplan.world.scenarios import make_scenario\n"
+              "warm_up()\n"
+              "run = navigate(make_scenario('open', 1000, None, 'medium'), NavConfig(time_limit=10.0))\n"
+              "print(run['compute']['cycle_cpu_ms']['max'])\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert float(done.stdout.split()[-1]) < 5.0

@@ -1,6 +1,6 @@
 """``drlplan bench nav``: the navigation stack in closed loop against the policy driving alone.
 
-    drlplan bench nav --out DIR [--cases 5] [--first-seed 1000] [--suites kinds,none,nav2,cylinders]
+    drlplan bench nav --out DIR [--cases 5] [--first-seed 1000] [--suites kinds,none,pose,nav2,cylinders]
                       [--arms policy,search-stack,paper-stack,one-way] [--time-limit 100]
 
 Arms: ``policy`` (the shipped policy driving alone on its own lidar view, as it was trained), ``search-stack``
@@ -8,10 +8,12 @@ Arms: ``policy`` (the shipped policy driving alone on its own lidar view, as it 
 policy's route, local two-way search, RPP: the paper's system) and ``one-way`` (the paper's stack with a
 one-way Hybrid A* as local planner: the ablation). Suites, ``--cases`` seeded held-out cases each (seeds from
 ``--first-seed``): ``kinds`` (every built-in scenario kind, medium and hard, full map), ``none`` (the same
-with ``--map-knowledge none``), ``nav2`` (Nav2 maps with 2 hidden and 2 appearing obstacles, seeded start
+with ``--map-knowledge none``), ``pose`` (the same cases on the full map with a final-pose tolerance asked:
+goal radius 0.25 m and yaw tolerance 0.25 rad; stack arms only, as the policy has no heading goal), ``nav2`` (Nav2 maps with 2 hidden and 2 appearing obstacles, seeded start
 and goal pairs) and ``cylinders`` (dense cylinder worlds, no map, start and goal 10 m apart, 1 m goal
 radius, 100 s). Per suite and arm: success / collision / timeout / stuck, median time to goal, SPL, least
-clearance, cross-track RMS, cycle and local-plan compute, route time per source and CPU-seconds per metre.
+clearance, cross-track RMS, cycle and local-plan compute, route time per source and CPU-seconds per metre;
+for suites that ask a yaw tolerance, the final position and heading errors of the runs that arrived (p95, max).
 Writes ``DIR/nav.json`` and ``DIR/nav.md``.
 """
 
@@ -29,6 +31,7 @@ from drlplan.cli.args import positive_float, positive_int
 from drlplan.nav.cylinders import cylinder_world
 from drlplan.nav.route import GridRoute, SearchRoute
 from drlplan.nav.runner import SUCCESS, NavConfig, navigate
+from drlplan.nav.warmup import warm_up
 from drlplan.rl.policy_file import load_default_policy
 from drlplan.sim.config import SimConfig
 from drlplan.sim.simulator import NavSim
@@ -37,7 +40,9 @@ from drlplan.world.ros_map import load_ros_map
 from drlplan.world.scenarios import (DIFFICULTIES, Scenario, list_scenarios, make_scenario, validity_problem)
 
 ARMS = ("policy", "search-stack", "paper-stack", "one-way")
-SUITES = ("kinds", "none", "nav2", "cylinders")
+SUITES = ("kinds", "none", "pose", "nav2", "cylinders")
+#: The final-pose tolerance the ``pose`` suite asks (m, rad): the issue's "within 0.25 m / 0.25 rad".
+POSE_TOLERANCE = {"goal_radius": 0.25, "goal_yaw_tolerance": 0.25}
 NAV2_MAPS = ("tb3_sandbox.yaml", "depot_speed.yaml")
 STATUSES = ("success", "collision", "timeout", "stuck")
 
@@ -62,9 +67,11 @@ def nav2_case(path: Path, seed: int) -> Scenario:
 def cases(suite: str, count: int, first_seed: int, maps_dir: Path) -> list[tuple[str, Scenario, dict]]:
     """``(label, scenario, NavConfig overrides)`` of a suite."""
     seeds = range(first_seed, first_seed + count)
-    if suite in ("kinds", "none"):
-        knowledge = "full" if suite == "kinds" else "none"
-        return [(f"{kind}/{level}", make_scenario(kind, seed, None, level), {"knowledge": knowledge})
+    if suite in ("kinds", "none", "pose"):
+        overrides = {"knowledge": "none"} if suite == "none" else {"knowledge": "full"}
+        if suite == "pose":
+            overrides.update(POSE_TOLERANCE)
+        return [(f"{kind}/{level}", make_scenario(kind, seed, None, level), overrides)
                 for kind in list_scenarios() for level in DIFFICULTIES[1:] for seed in seeds]
     if suite == "nav2":
         return [(name, nav2_case(maps_dir / name, seed), {"hidden_obstacles": 2, "appearing_obstacles": 2})
@@ -102,7 +109,7 @@ def reference_length(scn: Scenario) -> float:
 
 
 def run_arm(arm: str, scn: Scenario, overrides: dict, policy, time_limit: float) -> dict:
-    goal_radius = overrides.get("goal_radius", 0.3)
+    goal_radius = overrides.get("goal_radius", NavConfig.goal_radius)
     if arm == "policy":
         return policy_alone(scn, policy, goal_radius, time_limit)
     config = NavConfig(global_planner="search" if arm == "search-stack" else "policy",
@@ -138,6 +145,12 @@ def summarise(rows: list[dict]) -> list[dict]:
                     if pct["p50"] is not None:
                         routes.setdefault(source, []).append(pct["p50"])
             metres = sum(r["distance_m"] for r in sel)
+            kinds: dict[str, list[int]] = {}
+            for r in sel:
+                tally = kinds.setdefault(r["case"].split("/")[0], [0, 0])
+                tally[0] += r["status"] == SUCCESS
+                tally[1] += 1
+            arrived = [r for r in ok if "final_yaw_error_rad" in r]  # the stack arms' runs
             out.append({
                 "suite": suite, "arm": arm, "cases": len(sel),
                 **{status: sum(r["status"] == status for r in sel) for status in STATUSES},
@@ -153,8 +166,17 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "route_p50_ms": {k: median(v) for k, v in routes.items()},
                 "fallbacks": sum(r.get("route_fallbacks", 0) for r in stack),
                 "cpu_s_per_m": sum(r["cpu_s"] for r in sel) / metres if metres > 0 else None,
+                "success_by_kind": kinds,
+                "goal_radius": sel[0]["goal_radius"],
+                "goal_yaw_tolerance": sel[0]["goal_yaw_tolerance"],
+                "final_position_error_m": _p95_max([r["final_position_error_m"] for r in arrived]),
+                "final_yaw_error_rad": _p95_max([r["final_yaw_error_rad"] for r in arrived]),
             })
     return out
+
+
+def _p95_max(values: list[float]) -> dict | None:
+    return {"p95": float(np.percentile(values, 95)), "max": float(max(values))} if values else None
 
 
 def _fmt(value, digits: int = 2) -> str:
@@ -177,7 +199,28 @@ def table(summary: list[dict]) -> str:
               "time to goal over the reference path's length (the two-way search on the true map) at top "
               "speed; a goal radius of 1 m ends runs before the reference does. The policy alone needs no "
               "map, so its rows repeat across knowledge modes."]
+    lines += ["", "Success by scenario kind (map, for the Nav2 suite):", "",
+              "| suite | arm | " + " | ".join(_kinds(summary)) + " |", "|---|---|" + "---:|" * len(_kinds(summary))]
+    for s in summary:
+        cells = [f"{s['success_by_kind'][k][0]}/{s['success_by_kind'][k][1]}" if k in s["success_by_kind"] else ""
+                 for k in _kinds(summary)]
+        lines.append(f"| {s['suite']} | {s['arm']} | " + " | ".join(cells) + " |")
+    posed = [s for s in summary if s["goal_yaw_tolerance"] is not None]
+    if posed:
+        lines += ["", "Final pose of the runs that arrived, where a yaw tolerance was asked:", "",
+                  "| suite | arm | arrived | tolerance (m / rad) | position error p95 / max (m) | "
+                  "yaw error p95 / max (rad) |", "|---|---|---:|---:|---:|---:|"]
+        for s in posed:
+            pos, yaw = s["final_position_error_m"] or {}, s["final_yaw_error_rad"] or {}
+            lines.append(f"| {s['suite']} | {s['arm']} | {s['success']}/{s['cases']} | "
+                         f"{_fmt(s['goal_radius'])} / {_fmt(s['goal_yaw_tolerance'])} | "
+                         f"{_fmt(pos.get('p95'), 3)} / {_fmt(pos.get('max'), 3)} | "
+                         f"{_fmt(yaw.get('p95'), 3)} / {_fmt(yaw.get('max'), 3)} |")
     return "\n".join(lines)
+
+
+def _kinds(summary: list[dict]) -> list[str]:
+    return list(dict.fromkeys(k for s in summary for k in s["success_by_kind"]))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -196,14 +239,19 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             p.error(f"unknown {name} {', '.join(bad)}; choose from {', '.join(known)}")
     policy = load_default_policy()
+    warm_up()  # compile the stack's kernels first, so that the first run's cycles are timed like the others
     rows = []
     for suite in suites:
         for label, scn, overrides in cases(suite, args.cases, args.first_seed, Path(args.maps)):
             ref = reference_length(scn)
+            tolerance = {"goal_radius": overrides.get("goal_radius", NavConfig.goal_radius),
+                         "goal_yaw_tolerance": overrides.get("goal_yaw_tolerance")}
             for arm in arms:
+                if arm == "policy" and tolerance["goal_yaw_tolerance"] is not None:
+                    continue  # the policy alone has no heading goal
                 run = run_arm(arm, scn, overrides, policy, args.time_limit)
                 rows.append({"suite": suite, "case": label, "seed": scn.seed, "arm": arm, "reference_m": ref,
-                             "max_speed": scn.vehicle.max_speed, **run})
+                             "max_speed": scn.vehicle.max_speed, **tolerance, **run})
                 print(f"{suite:9s} {label:18s} {scn.seed:5d} {arm:12s} {run['status']:9s} {run['time_s']:6.1f} s",
                       flush=True)
     summary = summarise(rows)

@@ -16,6 +16,7 @@ def cmd_navigate(args) -> int:
     from drlplan.cli.sources import open_problem
     from drlplan.io.atomic import write_json_atomic
     from drlplan.nav.runner import SUCCESS, NavConfig, navigate
+    from drlplan.nav.warmup import warm_up
     from drlplan.rl.policy_file import load_default_policy, load_policy
 
     policy = None
@@ -28,6 +29,7 @@ def cmd_navigate(args) -> int:
                        local_planner=args.local, tracker=args.tracker, goal_radius=args.goal_radius,
                        goal_yaw_tolerance=args.goal_yaw_tolerance, time_limit=args.time_limit, seed=args.seed)
     pictures = (args.gif, args.plot, args.bag)
+    warm_up()  # compile the stack's kernels first, so that the run's compute is the stack's own
     run = navigate(scenario, config, policy=policy, record=any(x is not None for x in pictures))
     frames = run.pop("frames", None)
     run = {"map": str(args.map), "vehicle": scenario.vehicle.name, "start": list(scenario.start),

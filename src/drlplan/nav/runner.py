@@ -450,10 +450,11 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
     with ``status``, ``reason``, ``time_s``, ``distance_m``, ``min_clearance_m`` (a lower bound on the
     footprint's distance to the true obstacles over the run), ``replans``, ``global_sources`` (how many
     routes each source served) and ``route_fallbacks``, ``recoveries``, ``trajectory`` rows ``[t, x, y,
-    theta, v, steer]``, ``cross_track_rms_m`` / ``cross_track_max_m`` and ``compute``: ``cycle_ms`` (scan ->
-    costmap -> tracker -> gate, wall clock), ``cycle_cpu_ms`` (the same in this thread's CPU time, which a
-    busy machine does not inflate), ``local_plan_ms`` and ``route_ms`` per source as p50 / p95 / p99 / max,
-    and ``cpu_s``), and ``appeared`` (``[t, x, y]`` of each obstacle that appeared). ``policy`` serves the
+    theta, v, steer]``, ``final_position_error_m`` and ``final_yaw_error_rad`` (the last pose's distance
+    and heading difference to the goal), ``cross_track_rms_m`` / ``cross_track_max_m`` and ``compute``:
+    ``cycle_ms`` (scan -> costmap -> tracker -> gate, wall clock), ``cycle_cpu_ms`` (the same in this
+    thread's CPU time, which a busy machine does not inflate), ``local_plan_ms`` and ``route_ms`` per source
+    as p50 / p95 / p99 / max, and ``cpu_s``), and ``appeared`` (``[t, x, y]`` of each obstacle that appeared). ``policy`` serves the
     ``policy`` global planner (a loaded policy file). ``record`` adds ``frames``, what a picture of the run
     shows at every control cycle (:class:`Frame`)."""
     check_task(scenario)
@@ -542,6 +543,7 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
     else:
         t = cfg.time_limit
     traj = np.asarray(trajectory)
+    final = traj[-1, 1:4]
     return {
         "status": status,
         "reason": reason,
@@ -554,6 +556,8 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
         "recoveries": loop.recovery,
         "gate_refusals": loop.gate.refused,
         "trajectory": trajectory,
+        "final_position_error_m": float(math.hypot(final[0] - loop.goal[0], final[1] - loop.goal[1])),
+        "final_yaw_error_rad": abs(math.remainder(float(final[2] - loop.goal[2]), 2 * math.pi)),
         "cross_track_rms_m": float(np.sqrt(np.mean(np.square(errors)))) if errors else None,
         "cross_track_max_m": float(np.max(errors)) if errors else None,
         "compute": {"cycle_ms": _percentiles(cycle_s), "cycle_cpu_ms": _percentiles(cycle_cpu_s),
