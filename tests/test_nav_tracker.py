@@ -128,3 +128,21 @@ def test_bad_tracker_parameters_are_refused():
         StanleyParams(cross_track_gain=float("nan"))
     with pytest.raises(InputError, match="use_collision_detection"):
         StanleyParams(use_collision_detection=1)
+
+
+@pytest.mark.parametrize("tracker", sorted(TRACKERS))
+def test_a_back_off_shorter_than_the_transition_tolerance_is_driven_not_skipped(tracker):
+    # A plan out of a tight spot may start with a reverse move of a couple of centimetres; from where it starts,
+    # its end lay within transition_tolerance, so the car took the cusp at once and turned out at full lock
+    # from 2 cm short of the planned place: the gate refused that, the same plan came back, and the run stuck.
+    car = make_scenario("parking", 0).vehicle
+    back = 0.015
+    heading = 0.3
+    cusp = np.array([-back * math.cos(heading), -back * math.sin(heading), heading])
+    forward = [[cusp[0] + d * math.cos(heading), cusp[1] + d * math.sin(heading), heading, 1.0]
+               for d in np.linspace(0.0, 1.0, 21)]
+    path = np.array([[0.0, 0.0, heading, -1.0], [*(cusp / 2)[:2], heading, -1.0], [*cusp, -1.0], *forward])
+    errors, cusp_poses, pose, status = _drive(TRACKERS[tracker](car), path, car, limit_s=10.0)
+    assert status == ARRIVED and len(cusp_poses) == 1
+    # The gear changed only after the car had backed up most of the way.
+    assert math.hypot(*(cusp_poses[0, :2] - cusp[:2])) < back / 2

@@ -2,14 +2,14 @@
 collision-ahead check. :mod:`drlplan.nav.pure_pursuit` and :mod:`drlplan.nav.stanley` supply the steering.
 
 Each control cycle a tracker locates the car on the current gear segment of its path
-(:mod:`drlplan.nav.tracked_path`). Within ``transition_tolerance`` of the segment's end it stops there: at a
-cusp it changes gear and takes the next segment (one cycle at speed 0, the car standing still while its
-gear flips), at the path's end it reports ``arrived``. Otherwise it drives at the desired speed of the gear,
-lowered on tight curves (Nav2's curvature regulation) and near the segment's end (Nav2's approach
-slow-down), steering as the subclass says, and checks that the commanded arc stays clear of the costmap's
-obstacles for ``max_allowed_time_to_collision_up_to_carrot`` seconds (or up to the lookahead point or the
-segment's end, whichever is nearer); if not, it
-stops and reports ``blocked`` (Nav2's RPP then fails the controller, so the stack replans).
+(:mod:`drlplan.nav.tracked_path`). Within ``transition_tolerance`` of the segment's end (half a segment
+shorter than twice that) it stops there: at a cusp it changes gear and takes the next segment (one cycle
+at speed 0, the car standing still while its gear flips), at the path's end it reports ``arrived``.
+Otherwise it drives at the desired speed of the gear, lowered on tight curves (Nav2's curvature
+regulation) and near the segment's end (Nav2's approach slow-down), steering as the subclass says, and
+checks that the commanded arc stays clear of the costmap's obstacles for
+``max_allowed_time_to_collision_up_to_carrot`` seconds (or up to the lookahead point or the segment's end,
+whichever is nearer); if not, it stops and reports ``blocked`` (Nav2's RPP then fails the controller, so the stack replans).
 
 Commands always lie within the car's limits: ``-max_reverse_speed <= speed <= max_speed`` and
 ``|steer| <= max_steer``.
@@ -132,7 +132,7 @@ class Tracker:
     def done(self) -> bool:
         """True once the path's end has been reached (or there is no path)."""
         return not self.segments or (self.index == len(self.segments) - 1 and self.last is not None
-                                     and self.segment.length - self.last.s <= self.params.transition_tolerance)
+                                     and self._at_end(self.segment, self.last))
 
     def remaining(self) -> float:
         """Arc length (m) of the path still ahead of the car, all segments together."""
@@ -158,7 +158,7 @@ class Tracker:
         p = self.params
         proj = self.locate(pose)
         seg = self.segment
-        if seg.length - proj.s <= p.transition_tolerance:
+        if self._at_end(seg, proj):
             if self.index == len(self.segments) - 1:
                 return Command(0.0, 0.0, ARRIVED)
             self.index += 1
@@ -176,6 +176,12 @@ class Tracker:
             if self.footprint.arc_hits(pose, v, steer, horizon):
                 return Command(0.0, steer, BLOCKED)
         return Command(v, steer, TRACKING)
+
+    def _at_end(self, seg: Segment, proj: Projection) -> bool:
+        """Whether the car stands within ``transition_tolerance`` of the segment's end, or within half of a
+        segment shorter than twice that: a short move the plan needs (a back-off of a few cm before turning
+        out of a tight spot) is driven, not skipped from where it starts."""
+        return seg.length - proj.s <= min(self.params.transition_tolerance, seg.length / 2)
 
     def _speed(self, seg: Segment, proj: Projection, kappa: float) -> float:
         """The signed speed: the gear's desired speed, regulated by curvature and by the approach to the
