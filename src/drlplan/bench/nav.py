@@ -161,6 +161,8 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "cross_track_rms_m": median([r["cross_track_rms_m"] for r in stack]),
                 "cycle_cpu_p99_ms": median([r["compute"]["cycle_cpu_ms"]["p99"] for r in stack]),
                 "cycle_cpu_p99_worst_ms": worst([r["compute"]["cycle_cpu_ms"]["p99"] for r in stack]),
+                "local_plan_cpu_p95_ms": median([r["compute"]["local_plan_cpu_ms"]["p95"] for r in stack]),
+                "local_plan_cpu_p95_worst_ms": worst([r["compute"]["local_plan_cpu_ms"]["p95"] for r in stack]),
                 "local_plan_p95_ms": median([r["compute"]["local_plan_ms"]["p95"] for r in stack]),
                 "local_plan_p95_worst_ms": worst([r["compute"]["local_plan_ms"]["p95"] for r in stack]),
                 "route_p50_ms": {k: median(v) for k, v in routes.items()},
@@ -185,7 +187,7 @@ def _fmt(value, digits: int = 2) -> str:
 
 def table(summary: list[dict]) -> str:
     lines = ["| suite | arm | cases | success | collision | timeout | stuck | time (s) | time / ref | SPL | "
-             "min clear (m) | xtrack RMS (m) | cycle p99 (ms CPU) | local plan p95 (ms) | route p50 (ms) | "
+             "min clear (m) | xtrack RMS (m) | cycle p99 (ms CPU) | local plan p95 (ms CPU) | route p50 (ms) | "
              "CPU-s / m |", "|---|---|" + "---:|" * 14]
     for s in summary:
         routes = ", ".join(f"{k} {v:.0f}" for k, v in s["route_p50_ms"].items() if v is not None) or "-"
@@ -193,9 +195,11 @@ def table(summary: list[dict]) -> str:
                      f"{s['timeout']} | {s['stuck']} | {_fmt(s['median_time_s'], 1)} | "
                      f"{_fmt(s['time_vs_reference'])} | {_fmt(s['spl'])} | {_fmt(s['min_clearance_m'], 3)} | "
                      f"{_fmt(s['cross_track_rms_m'], 3)} | {_fmt(s['cycle_cpu_p99_ms'])} "
-                     f"({_fmt(s['cycle_cpu_p99_worst_ms'])}) | {_fmt(s['local_plan_p95_ms'], 1)} "
-                     f"({_fmt(s['local_plan_p95_worst_ms'], 0)}) | {routes} | {_fmt(s['cpu_s_per_m'], 3)} |")
-    lines += ["", "Compute: median over the runs of each run's percentile (worst run in brackets). Time / ref: "
+                     f"({_fmt(s['cycle_cpu_p99_worst_ms'])}) | {_fmt(s['local_plan_cpu_p95_ms'], 1)} "
+                     f"({_fmt(s['local_plan_cpu_p95_worst_ms'], 0)}) | {routes} | {_fmt(s['cpu_s_per_m'], 3)} |")
+    lines += ["", "Compute: median over the runs of each run's percentile (worst run in brackets), in the "
+              "thread's CPU time, which other work on the machine does not inflate (the wall-clock figures are "
+              "in the JSON). Time / ref: "
               "time to goal over the reference path's length (the two-way search on the true map) at top "
               "speed; a goal radius of 1 m ends runs before the reference does. The policy alone needs no "
               "map, so its rows repeat across knowledge modes."]

@@ -68,15 +68,18 @@ class WindowPlanner:
     :param planner: ``two-way`` (the paper's) or ``hybrid-astar`` (the ablation).
     :param window: side of the square window (m).
     :param lookahead: how far along the route (m) the window's target lies.
-    :param max_iterations: expansions per local plan (a count, not a time, so that a run does not depend on
-        how busy the machine is).
+    :param max_iterations: expansions per local plan, all its tries together (a count, not a time, so that a
+        run does not depend on how busy the machine is). The default keeps a plan within Nav2's 20 Hz budget
+        (50 ms) on one core: a window plan that needs more mostly aims at a target it cannot reach in the
+        window (the runner then falls back: another target, the route's next source, the recoveries, whose
+        wider window gets four times as many).
     :param max_planning_time: a wall-clock cap above that (seconds).
     :param bare: the car without the planning margin ``vehicle`` may carry: plans start with it when the
         car stands closer than the margin to something.
     """
 
     def __init__(self, vehicle: Vehicle, planner: str = "two-way", window: float = 8.0, lookahead: float = 3.0,
-                 max_iterations: int = 25_000, max_planning_time: float = 20.0, bare: Vehicle | None = None):
+                 max_iterations: int = 3_000, max_planning_time: float = 20.0, bare: Vehicle | None = None):
         self.vehicle = vehicle
         self.bare = vehicle if bare is None else bare
         self.planner = planner
@@ -123,14 +126,28 @@ class WindowPlanner:
     def plan(self, grid: CostmapGrid, pose, target, patience: float = 1.0) -> np.ndarray | None:
         """A path ``(N, 4)`` on the window ``grid`` from ``pose`` to ``target`` within ``patience`` times the
         expansions, or None."""
-        params = self.params.with_overrides(max_iterations=int(patience * self.params.max_iterations))
-        for car in (self.vehicle, self.bare):
-            try:
-                result = make_planner(self.planner, grid, car, params).plan(tuple(pose[:3]), tuple(target))
-            except InputError:  # the car or the target is blocked in what the robot believes now ...
-                continue  # ... perhaps only by the planning margin: the car stopped that close
-            return result.path if result.success else None
-        return None
+        return self.plan_any(grid, pose, [target], patience)[0]
+
+    def plan_any(self, grid: CostmapGrid, pose, targets, patience: float = 1.0) \
+            -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(path (N, 4), target)`` to the first of ``targets`` that a search on the window ``grid`` from
+        ``pose`` reaches, the searches sharing ``patience`` times the expansions; ``(None, None)`` if none
+        does."""
+        budget = int(patience * self.params.max_iterations)
+        for target in targets:
+            if budget <= 0:
+                break
+            params = self.params.with_overrides(max_iterations=budget)
+            for car in (self.vehicle, self.bare):
+                try:
+                    result = make_planner(self.planner, grid, car, params).plan(tuple(pose[:3]), tuple(target))
+                except InputError:  # the car or the target is blocked in what the robot believes now ...
+                    continue  # ... perhaps only by the planning margin: the car stopped that close
+                if result.success:
+                    return result.path, np.asarray(target, dtype=float)
+                budget -= result.stats.expansions
+                break
+        return None, None
 
 
 
@@ -179,6 +196,7 @@ class NavConfig:
     lookahead: float = 3.0
     route_retry: float = 1.0  # s before a failed global route is tried again
     route_iterations: int = 150_000  # expansions of the two-way search over the whole costmap per route
+    local_iterations: int = 3_000  # expansions per local replan (see WindowPlanner)
     local_failures: int = 3  # local plans failing in a row that start a recovery at once
     planning_margin: float = 0.01  # m the planners' footprint is grown by, so that tracking errors stay clear
     tracker_collision_check: bool = False  # the tracker's own check (see navigate); the gate always checks
@@ -299,7 +317,8 @@ class _Loop:
             check_policy(policy, car, config.beams, config.lidar_range)
             sources.insert(0, PolicyRoute(policy))
         self.routes = RouteServer(sources, car.width / 2, car.length)
-        self.local = WindowPlanner(planning_car, config.local_planner, config.window, config.lookahead, bare=car)
+        self.local = WindowPlanner(planning_car, config.local_planner, config.window, config.lookahead,
+                                   max_iterations=config.local_iterations, bare=car)
         self.goal = np.asarray(scenario.goal, dtype=float)
         # run state
         self.route: np.ndarray | None = None
@@ -318,7 +337,8 @@ class _Loop:
         self.scale = 1.0  # window scale (2 after the wide-window recovery)
         self.backing_up = False
         self.replans = 0
-        self.plan_s: list[float] = []
+        self.plan_s: list[float] = []  # wall clock of each local replan ...
+        self.plan_cpu_s: list[float] = []  # ... and this thread's CPU time
         self.gear = 1
 
     # ----------------------------------------------------------------- global route
@@ -362,22 +382,23 @@ class _Loop:
         if stitched and prefix is None:
             return False
         origin = pose if prefix is None else prefix[-1, :3]
-        p0 = time.perf_counter()
+        p0, k0 = time.perf_counter(), time.thread_time()
         window = self.local.crop(self.costmap, origin, self.scale)
         target = self.local.target(window, self.route, origin, self.goal, self.scale)
         if stitched and target is not None and self.path is not None and \
                 np.hypot(*(target[:2] - self.path[-1, :2])) < 0.05:
             return False  # the target has not moved on: keep the path
-        # In recovery (a wider window) the search gets more time too: the car stands still meanwhile.
-        new = None if target is None else self.local.plan(window, origin, target, self.scale ** 2)
-        if new is None and target is not None and np.hypot(*(target[:2] - self.goal[:2])) > 1e-9:
+        targets = [] if target is None else [target]
+        if target is not None and np.hypot(*(target[:2] - self.goal[:2])) > 1e-9:
             # A route pose need not be reached facing along the route: in a corridor too narrow to turn in,
             # the car gets there backwards.
-            target = np.array([target[0], target[1], target[2] + math.pi])
-            new = self.local.plan(window, origin, target, self.scale ** 2)
+            targets.append(np.array([target[0], target[1], target[2] + math.pi]))
+        # In recovery (a wider window) the search gets more expansions too: the car stands still meanwhile.
+        new, target = self.local.plan_any(window, origin, targets, self.scale ** 2)
         if new is None and prefix is None:
             new, target = self.route_path(pose), self.goal
         self.plan_s.append(time.perf_counter() - p0)
+        self.plan_cpu_s.append(time.thread_time() - k0)
         self.replans += 1
         self.last_plan_t = t
         if new is None:
@@ -453,10 +474,11 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
     theta, v, steer]``, ``final_position_error_m`` and ``final_yaw_error_rad`` (the last pose's distance
     and heading difference to the goal), ``cross_track_rms_m`` / ``cross_track_max_m`` and ``compute``:
     ``cycle_ms`` (scan -> costmap -> tracker -> gate, wall clock), ``cycle_cpu_ms`` (the same in this
-    thread's CPU time, which a busy machine does not inflate), ``local_plan_ms`` and ``route_ms`` per source
-    as p50 / p95 / p99 / max, and ``cpu_s``), and ``appeared`` (``[t, x, y]`` of each obstacle that appeared). ``policy`` serves the
-    ``policy`` global planner (a loaded policy file). ``record`` adds ``frames``, what a picture of the run
-    shows at every control cycle (:class:`Frame`)."""
+    thread's CPU time, which a busy machine does not inflate), ``local_plan_ms`` (``local_plan_cpu_ms`` in
+    CPU time) and ``route_ms`` per source as p50 / p95 / p99 / max, and ``cpu_s``), and ``appeared`` (``[t,
+    x, y]`` of each obstacle that appeared). ``policy`` serves the ``policy`` global planner (a loaded policy
+    file). ``record`` adds ``frames``, what a picture of the run shows at every control cycle
+    (:class:`Frame`)."""
     check_task(scenario)
     loop = _Loop(scenario, config, policy)
     sim, car, costmap, tracker, cfg = loop.sim, loop.car, loop.costmap, loop.tracker, config
@@ -562,6 +584,7 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
         "cross_track_max_m": float(np.max(errors)) if errors else None,
         "compute": {"cycle_ms": _percentiles(cycle_s), "cycle_cpu_ms": _percentiles(cycle_cpu_s),
                     "local_plan_ms": _percentiles(loop.plan_s),
+                    "local_plan_cpu_ms": _percentiles(loop.plan_cpu_s),
                     "route_ms": {k: _percentiles(v, 1.0) for k, v in loop.routes.times_ms.items()},
                     "cpu_s": time.process_time() - cpu0},
         "appeared": loop.appearing.placed,
