@@ -45,7 +45,8 @@ def test_the_pose_suite_asks_the_final_pose_tolerance_and_reports_the_errors(tmp
               "goal_radius": 0.25, "goal_yaw_tolerance": 0.25, "distance_m": 5.0, "time_s": 6.0, "cpu_s": 0.1,
               "min_clearance_m": 0.1, "cross_track_rms_m": 0.01, "route_fallbacks": 0,
               "compute": {"cycle_cpu_ms": {"p99": 1.0}, "local_plan_ms": {"p95": 9.0},
-                          "local_plan_cpu_ms": {"p95": 8.0}, "route_ms": {}}}
+                          "local_plan_cpu_ms": {"p95": 8.0}, "local_plan_expansions": {"p95": 300},
+                          "route_ms": {}}}
     rows = [{**common, "case": "maze/hard", "status": "success", "final_position_error_m": 0.2,
              "final_yaw_error_rad": 0.1},
             {**common, "case": "maze/medium", "status": "success", "final_position_error_m": 0.1,

@@ -8,11 +8,12 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from drlplan.errors import InputError
 from drlplan.nav.pure_pursuit import PurePursuitParams
-from drlplan.nav.runner import STUCK, SUCCESS, NavConfig, navigate
+from drlplan.nav.runner import STUCK, SUCCESS, NavConfig, WindowPlanner, navigate
 from drlplan.vehicle import get_vehicle
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import make_scenario
@@ -115,3 +116,30 @@ def test_after_the_warm_up_a_first_run_has_no_slow_first_cycles():
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
                           env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert float(done.stdout.split()[-1]) < 5.0
+
+
+def test_a_local_replans_searches_share_one_budget():
+    # The one-way search needs ~10 000 expansions into this pocket, a pose 1 m ahead of the car a handful.
+    scn = make_scenario("pocket", 1)
+    local = WindowPlanner(scn.vehicle, "hybrid-astar", max_iterations=2_000)
+    x, y, th = scn.start
+    ahead = np.array([x + math.cos(th), y + math.sin(th), th])
+    path, target = local.plan_any(scn.grid, scn.start, [ahead])
+    assert path is not None and (target == ahead).all() and local.expansions < 2_000
+    path, target = local.plan_any(scn.grid, scn.start, [scn.goal, ahead])
+    assert path is None and target is None  # the pocket used the whole budget: no second search
+    assert 2_000 <= local.expansions < 2_100
+    path, target = local.plan_any(scn.grid, scn.start, [scn.goal, ahead], patience=16)
+    assert path is not None and np.allclose(target, scn.goal) and 2_000 < local.expansions <= 32_000
+
+
+def test_local_replans_in_a_maze_without_a_map_keep_to_their_budget():
+    scn = make_scenario("maze", 1)
+    config = NavConfig(knowledge="none", time_limit=100.0)
+    run = navigate(scn, config)
+    assert run["status"] == SUCCESS, (run["status"], run["reason"])
+    expansions = run["compute"]["local_plan_expansions"]
+    assert expansions["count"] == run["replans"] >= 10
+    assert expansions["p95"] <= config.local_iterations
+    # Only plans from the car after failed ones (4x, 16x) or in the wide-window recovery (4x) get more.
+    assert expansions["max"] <= 4 * 16 * config.local_iterations

@@ -163,6 +163,8 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "cycle_cpu_p99_worst_ms": worst([r["compute"]["cycle_cpu_ms"]["p99"] for r in stack]),
                 "local_plan_cpu_p95_ms": median([r["compute"]["local_plan_cpu_ms"]["p95"] for r in stack]),
                 "local_plan_cpu_p95_worst_ms": worst([r["compute"]["local_plan_cpu_ms"]["p95"] for r in stack]),
+                "local_plan_expansions_p95": median([r["compute"]["local_plan_expansions"]["p95"] for r in stack]),
+                "local_plan_expansions_p95_worst": worst([r["compute"]["local_plan_expansions"]["p95"] for r in stack]),
                 "local_plan_p95_ms": median([r["compute"]["local_plan_ms"]["p95"] for r in stack]),
                 "local_plan_p95_worst_ms": worst([r["compute"]["local_plan_ms"]["p95"] for r in stack]),
                 "route_p50_ms": {k: median(v) for k, v in routes.items()},

@@ -58,6 +58,7 @@ TRACKERS = {"pure-pursuit": RegulatedPurePursuit, "stanley": Stanley}
 GLOBAL_PLANNERS = ("policy", "search")
 LOCAL_PLANNERS = ("two-way", "hybrid-astar")
 RECOVERIES = 3  # back up, wider window, global replan
+ESCALATION = 4  # a local plan for a standing car gets this many times the expansions of the failed one before
 SUCCESS, COLLISION, TIMEOUT, STUCK = "success", "collision", "timeout", "stuck"
 
 
@@ -70,9 +71,10 @@ class WindowPlanner:
     :param lookahead: how far along the route (m) the window's target lies.
     :param max_iterations: expansions per local plan, all its tries together (a count, not a time, so that a
         run does not depend on how busy the machine is). The default keeps a plan within Nav2's 20 Hz budget
-        (50 ms) on one core: a window plan that needs more mostly aims at a target it cannot reach in the
-        window (the runner then falls back: another target, the route's next source, the recoveries, whose
-        wider window gets four times as many).
+        (50 ms) on one core. Few window plans of the two-way search need more (2 % in mazes without a map,
+        where some aim at targets they cannot reach in the window); when one runs out, the runner falls
+        back: the route's next source, for a car standing still a plan with four times the expansions of
+        the one that failed, the recoveries (whose wider window gets four times as many).
     :param max_planning_time: a wall-clock cap above that (seconds).
     :param bare: the car without the planning margin ``vehicle`` may carry: plans start with it when the
         car stands closer than the margin to something.
@@ -86,6 +88,8 @@ class WindowPlanner:
         self.window = float(window)
         self.lookahead = float(lookahead)
         self.params = PlannerParams(max_iterations=max_iterations, max_planning_time=max_planning_time)
+        #: Expansions of the last :meth:`plan_any`, all its searches together.
+        self.expansions = 0
 
     def crop(self, costmap: Costmap, centre, scale: float = 1.0) -> CostmapGrid:
         """The window (its side times ``scale``) of the costmap around ``centre`` as a grid with its own
@@ -134,6 +138,7 @@ class WindowPlanner:
         ``pose`` reaches, the searches sharing ``patience`` times the expansions; ``(None, None)`` if none
         does."""
         budget = int(patience * self.params.max_iterations)
+        self.expansions = 0
         for target in targets:
             if budget <= 0:
                 break
@@ -143,6 +148,7 @@ class WindowPlanner:
                     result = make_planner(self.planner, grid, car, params).plan(tuple(pose[:3]), tuple(target))
                 except InputError:  # the car or the target is blocked in what the robot believes now ...
                     continue  # ... perhaps only by the planning margin: the car stopped that close
+                self.expansions += result.stats.expansions
                 if result.success:
                     return result.path, np.asarray(target, dtype=float)
                 budget -= result.stats.expansions
@@ -339,6 +345,7 @@ class _Loop:
         self.replans = 0
         self.plan_s: list[float] = []  # wall clock of each local replan ...
         self.plan_cpu_s: list[float] = []  # ... and this thread's CPU time
+        self.plan_expansions: list[int] = []  # ... and the searches' expansions
         self.gear = 1
 
     # ----------------------------------------------------------------- global route
@@ -393,12 +400,16 @@ class _Loop:
             # A route pose need not be reached facing along the route: in a corridor too narrow to turn in,
             # the car gets there backwards.
             targets.append(np.array([target[0], target[1], target[2] + math.pi]))
-        # In recovery (a wider window) the search gets more expansions too: the car stands still meanwhile.
-        new, target = self.local.plan_any(window, origin, targets, self.scale ** 2)
+        # A plan in recovery (a wider window), and one for a car that stands still after failed ones, gets
+        # more expansions: the car waits for it anyway (a one-way search into a pocket needs ~10 000).
+        tries = min(self.failures, self.config.local_failures - 1) if speed == 0.0 and not stitched else 0
+        patience = self.scale ** 2 * ESCALATION ** tries
+        new, target = self.local.plan_any(window, origin, targets, patience)
         if new is None and prefix is None:
             new, target = self.route_path(pose), self.goal
         self.plan_s.append(time.perf_counter() - p0)
         self.plan_cpu_s.append(time.thread_time() - k0)
+        self.plan_expansions.append(self.local.expansions if targets else 0)
         self.replans += 1
         self.last_plan_t = t
         if new is None:
@@ -475,10 +486,10 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
     and heading difference to the goal), ``cross_track_rms_m`` / ``cross_track_max_m`` and ``compute``:
     ``cycle_ms`` (scan -> costmap -> tracker -> gate, wall clock), ``cycle_cpu_ms`` (the same in this
     thread's CPU time, which a busy machine does not inflate), ``local_plan_ms`` (``local_plan_cpu_ms`` in
-    CPU time) and ``route_ms`` per source as p50 / p95 / p99 / max, and ``cpu_s``), and ``appeared`` (``[t,
-    x, y]`` of each obstacle that appeared). ``policy`` serves the ``policy`` global planner (a loaded policy
-    file). ``record`` adds ``frames``, what a picture of the run shows at every control cycle
-    (:class:`Frame`)."""
+    CPU time, ``local_plan_expansions`` the searches' expansions) and ``route_ms`` per source as p50 / p95
+    / p99 / max, and ``cpu_s``), and ``appeared`` (``[t, x, y]`` of each obstacle that appeared).
+    ``policy`` serves the ``policy`` global planner (a loaded policy file). ``record`` adds ``frames``, what
+    a picture of the run shows at every control cycle (:class:`Frame`)."""
     check_task(scenario)
     loop = _Loop(scenario, config, policy)
     sim, car, costmap, tracker, cfg = loop.sim, loop.car, loop.costmap, loop.tracker, config
@@ -585,6 +596,7 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
         "compute": {"cycle_ms": _percentiles(cycle_s), "cycle_cpu_ms": _percentiles(cycle_cpu_s),
                     "local_plan_ms": _percentiles(loop.plan_s),
                     "local_plan_cpu_ms": _percentiles(loop.plan_cpu_s),
+                    "local_plan_expansions": _percentiles(loop.plan_expansions, 1.0),
                     "route_ms": {k: _percentiles(v, 1.0) for k, v in loop.routes.times_ms.items()},
                     "cpu_s": time.process_time() - cpu0},
         "appeared": loop.appearing.placed,
