@@ -9,12 +9,13 @@ policy's route, local two-way search, RPP: the paper's system) and ``one-way`` (
 one-way Hybrid A* as local planner: the ablation). Suites, ``--cases`` seeded held-out cases each (seeds from
 ``--first-seed``): ``kinds`` (every built-in scenario kind, medium and hard, full map), ``none`` (the same
 with ``--map-knowledge none``), ``pose`` (the same cases on the full map with a final-pose tolerance asked:
-goal radius 0.25 m and yaw tolerance 0.25 rad; stack arms only, as the policy has no heading goal), ``nav2`` (Nav2 maps with 2 hidden and 2 appearing obstacles, seeded start
-and goal pairs) and ``cylinders`` (dense cylinder worlds, no map, start and goal 10 m apart, 1 m goal
-radius, 100 s). Per suite and arm: success / collision / timeout / stuck, median time to goal, SPL, least
-clearance, cross-track RMS, cycle and local-plan compute, route time per source and CPU-seconds per metre;
-for suites that ask a yaw tolerance, the final position and heading errors of the runs that arrived (p95, max).
-Writes ``DIR/nav.json`` and ``DIR/nav.md``.
+goal radius 0.25 m and yaw tolerance 0.25 rad; stack arms only, as the policy has no heading goal), ``nav2``
+(Nav2 maps with 2 hidden and 2 appearing obstacles, seeded start and goal pairs) and ``cylinders`` (dense
+cylinder worlds, no map, start and goal 10 m apart, 1 m goal radius, 100 s). Per suite and arm: success /
+collision / timeout / stuck (and success per scenario kind), median time to goal, SPL, least clearance,
+cross-track RMS, cycle and local-plan compute (CPU time), route time per source and CPU-seconds per metre;
+for suites that ask a yaw tolerance, the final position and heading errors of the runs that arrived (p95,
+max). Writes ``DIR/nav.json`` and ``DIR/nav.md``.
 """
 
 from __future__ import annotations

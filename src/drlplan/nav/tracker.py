@@ -9,7 +9,8 @@ Otherwise it drives at the desired speed of the gear, lowered on tight curves (N
 regulation) and near the segment's end (Nav2's approach slow-down), steering as the subclass says, and
 checks that the commanded arc stays clear of the costmap's obstacles for
 ``max_allowed_time_to_collision_up_to_carrot`` seconds (or up to the lookahead point or the segment's end,
-whichever is nearer); if not, it stops and reports ``blocked`` (Nav2's RPP then fails the controller, so the stack replans).
+whichever is nearer); if not, it stops and reports ``blocked`` (Nav2's RPP then fails the controller, so
+the stack replans).
 
 Commands always lie within the car's limits: ``-max_reverse_speed <= speed <= max_speed`` and
 ``|steer| <= max_steer``.
