@@ -58,7 +58,7 @@ TRACKERS = {"pure-pursuit": RegulatedPurePursuit, "stanley": Stanley}
 GLOBAL_PLANNERS = ("policy", "search")
 LOCAL_PLANNERS = ("two-way", "hybrid-astar")
 RECOVERIES = 3  # back up, wider window, global replan
-ESCALATION = 4  # a plan to the goal for a standing car gets this many times the expansions of the failed one
+ESCALATION = 4  # expansions of a standing car's plan to the goal after failed ones, over the one before
 SUCCESS, COLLISION, TIMEOUT, STUCK = "success", "collision", "timeout", "stuck"
 
 
@@ -73,8 +73,8 @@ class WindowPlanner:
         run does not depend on how busy the machine is). The default keeps a plan within Nav2's 20 Hz budget
         (50 ms) on one core. Few window plans of the two-way search need more (2 % in mazes without a map,
         where some aim at targets they cannot reach in the window); when one runs out, the runner falls
-        back: the route's next source (for the goal, when the car stands, a plan with four times the
-        expansions of the one that failed), the recoveries (whose wider window gets four times as many).
+        back: the route's next source (for the goal, when the car stands after two failed plans, one with
+        four times the expansions), the recoveries (whose wider window gets four times as many).
     :param max_planning_time: a wall-clock cap above that (seconds).
     :param bare: the car without the planning margin ``vehicle`` may carry: plans start with it when the
         car stands closer than the margin to something.
@@ -402,9 +402,11 @@ class _Loop:
             # the car gets there backwards.
             targets.append(np.array([target[0], target[1], target[2] + math.pi]))
         # A plan in recovery (a wider window) gets more expansions: the car stands still meanwhile. So does a
-        # plan to the goal for a car standing after failed ones: a route pose that cannot be reached has the
-        # next route source as a fallback, the goal none (a one-way search into a pocket needs ~10 000).
-        tries = min(self.failures, self.config.local_failures - 1) if to_goal and speed == 0.0 and not stitched else 0
+        # plan to the goal for a car standing after two failed ones (a route pose that cannot be reached has
+        # the next route source as its fallback, the goal none; a one-way search into a pocket needs ~10 000).
+        tries = 0
+        if to_goal and speed == 0.0 and not stitched:
+            tries = min(max(self.failures - 1, 0), self.config.local_failures - 1)
         patience = self.scale ** 2 * ESCALATION ** tries
         new, target = self.local.plan_any(window, origin, targets, patience)
         if new is None and prefix is None:
