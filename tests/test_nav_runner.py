@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
 
+import numpy as np
 import pytest
 
 from drlplan.errors import InputError
 from drlplan.nav.pure_pursuit import PurePursuitParams
-from drlplan.nav.runner import STUCK, SUCCESS, NavConfig, navigate
+from drlplan.nav.runner import STUCK, SUCCESS, NavConfig, WindowPlanner, navigate
 from drlplan.vehicle import get_vehicle
 from drlplan.world.grid import OccupancyGrid
 from drlplan.world.scenarios import make_scenario
@@ -88,3 +92,54 @@ def test_tracker_distances_scale_with_the_car():
     assert b.regulated_linear_scaling_min_radius == pytest.approx(a.regulated_linear_scaling_min_radius * ratio,
                                                                   rel=1e-3)
     assert b.regulated_linear_scaling_min_speed > a.regulated_linear_scaling_min_speed
+
+
+def test_a_yaw_tolerance_asked_is_met_at_the_end():
+    scn = make_scenario("parking", 0)
+    run = navigate(scn, NavConfig(goal_radius=0.25, goal_yaw_tolerance=0.25, time_limit=40.0))
+    assert run["status"] == SUCCESS, (run["status"], run["reason"])
+    _, x, y, theta = run["trajectory"][-1][:4]
+    position, yaw = math.hypot(x - scn.goal[0], y - scn.goal[1]), abs(math.remainder(theta - scn.goal[2], math.tau))
+    assert position <= 0.25 and yaw <= 0.25
+    assert run["final_position_error_m"] == pytest.approx(position)
+    assert run["final_yaw_error_rad"] == pytest.approx(yaw)
+
+
+def test_after_the_warm_up_a_first_run_has_no_slow_first_cycles():
+    # Loading the cycle's kernels once put some 20 ms of CPU into the first cycles of a process's first run.
+    script = ("from drlplan.nav.warmup import warm_up\n"
+              "from drlplan.nav.runner import NavConfig, navigate\n"
+              "from drlplan.world.scenarios import make_scenario\n"
+              "warm_up()\n"
+              "run = navigate(make_scenario('open', 1000, None, 'medium'), NavConfig(time_limit=10.0))\n"
+              "print(run['compute']['cycle_cpu_ms']['max'])\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert float(done.stdout.split()[-1]) < 5.0
+
+
+def test_a_local_replans_searches_share_one_budget():
+    # The one-way search needs ~10 000 expansions into this pocket, a pose 1 m ahead of the car a handful.
+    scn = make_scenario("pocket", 1)
+    local = WindowPlanner(scn.vehicle, "hybrid-astar", max_iterations=2_000)
+    x, y, th = scn.start
+    ahead = np.array([x + math.cos(th), y + math.sin(th), th])
+    path, target = local.plan_any(scn.grid, scn.start, [ahead])
+    assert path is not None and (target == ahead).all() and local.expansions < 2_000
+    path, target = local.plan_any(scn.grid, scn.start, [scn.goal, ahead])
+    assert path is None and target is None  # the pocket used the whole budget: no second search
+    assert 2_000 <= local.expansions < 2_100
+    path, target = local.plan_any(scn.grid, scn.start, [scn.goal, ahead], patience=16)
+    assert path is not None and np.allclose(target, scn.goal) and 2_000 < local.expansions <= 32_000
+
+
+def test_local_replans_in_a_maze_without_a_map_keep_to_their_budget():
+    scn = make_scenario("maze", 1)
+    config = NavConfig(knowledge="none", time_limit=100.0)
+    run = navigate(scn, config)
+    assert run["status"] == SUCCESS, (run["status"], run["reason"])
+    expansions = run["compute"]["local_plan_expansions"]
+    assert expansions["count"] == run["replans"] >= 10
+    assert expansions["p95"] <= config.local_iterations
+    # Only plans from the car after failed ones (4x, 16x) or in the wide-window recovery (4x) get more.
+    assert expansions["max"] <= 4 * 16 * config.local_iterations
