@@ -35,14 +35,20 @@ SECTIONS = [
                          "each."),
     ("planners_native.md", "**Maps at their own resolution** — `drlplan bench planners --suite native --data "
                            "DATA`: default parameters only."),
-    ("nav_kinds.md", "**Navigation, closed loop** — `drlplan bench nav --cases 3 --suites kinds,none` (not run by "
-                     "`make bench`: about 20 minutes): the policy alone, the search-only stack, the paper's stack "
+    ("nav_kinds.md", "**Navigation, closed loop** — `drlplan bench nav --cases 5 --suites kinds,none` (not run by "
+                     "`make bench`: about 5 minutes): the policy alone, the search-only stack, the paper's stack "
                      "(policy route + local two-way search + tracker) and the one-way local planner as ablation, "
-                     "on held-out seeded cases of every scenario kind (medium and hard, 3 seeds each), with the "
-                     "true map (`kinds`) and with none (`none`: the robot maps with its lidar):"),
+                     "on held-out seeded cases of every scenario kind (medium and hard, 5 seeds each), with the "
+                     "true map (`kinds`) and with none (`none`: the robot maps with its lidar). What it shows: "
+                     "the paper's stack arrives as often as the search-only one and never touches anything, "
+                     "where the policy alone collides in about half the cases; its policy route costs about what "
+                     "a global search costs here, so the paper's 'less computing resources' holds per decision "
+                     "(the profile below), not per run."),
     ("nav_worlds.md", "The same arms on cylinder worlds (robot starts with no map, dense cylinders, 10 m apart, 1 m "
                       "goal radius, 100 s) and Nav2 maps with 2 hidden and 2 appearing obstacles — `drlplan bench "
-                      "nav --cases 10 --suites cylinders,nav2`:"),
+                      "nav --cases 50 --suites cylinders,nav2`:"),
+    ("nav_pose.md", "Final pose with a heading asked (0.25 m / 0.25 rad) on the kinds cases — `drlplan bench nav "
+                    "--cases 5 --suites pose --arms search-stack,paper-stack,one-way`:"),
     ("profile.md", "**Compute per decision, policy against search** (the paper's claim) — `drlplan profile --out "
                    "benchmarks/results --nav-results benchmarks/results/nav_kinds.json "
                    "benchmarks/results/nav_worlds.json`: one thread, batch 1; the per-metre rows come from the "
@@ -152,7 +158,7 @@ def first_table(text: str, name: str) -> str:
 
 
 #: Tables kept in docs/benchmarks.md rather than the README: further suites of a benchmark the README shows.
-MORE = ("planners_pythonrobotics.md", "planners_tpcap.md", "planners_nav2.md", "nav_worlds.md",
+MORE = ("planners_pythonrobotics.md", "planners_tpcap.md", "planners_nav2.md", "nav_worlds.md", "nav_pose.md",
         "train_rr1_128_ablation_seed*.json")
 MORE_HEAD = ("# More benchmark tables\n\nThe further suites of the README's benchmarks, written by "
              "`python benchmarks/readme_tables.py` from `benchmarks/results/` with the README's tables.\n\n")
@@ -167,8 +173,8 @@ def main() -> None:
     readme = (ROOT / "README.md").read_text()
     present = [(name, intro) for name, intro in SECTIONS if any(RESULTS.glob(name))]
     body = "\n\n".join(section(n, i) for n, i in present if n not in MORE)
-    body += "\n\nMore suites (PythonRobotics demo, TPCAP, Nav2 maps at 0.1 m, cylinder and Nav2 navigation, the PSAC " \
-            "ablation): [docs/benchmarks.md](docs/benchmarks.md)."
+    body += "\n\nMore suites (PythonRobotics demo, TPCAP, Nav2 maps at 0.1 m, cylinder and Nav2 navigation, the final " \
+            "pose, the PSAC ablation): [docs/benchmarks.md](docs/benchmarks.md)."
     head, rest = readme.split(START)
     _, tail = rest.split(END)
     (ROOT / "README.md").write_text(f"{head}{START}\n{body}\n{END}{tail}")

@@ -48,6 +48,7 @@ def test_same_seed_same_record_apart_from_wall_clock(tmp_path):
     (("--goal", "0.02", "0.02", "0"), "touches an obstacle"),
     (("--start", "nan", "1", "0"), "finite"),
     (("--vehicle", "tpcap"), "trained for vehicle"),
+    (("--plot", "run.xyz"), "pictures are written as"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, message):
     code, run = _run(tmp_path, *extra)

@@ -59,14 +59,22 @@ def _map_figure(grid: OccupancyGrid, dpi: int):
     return fig, ax
 
 
-def _save(fig, out: str | Path) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    formats = fig.canvas.get_supported_filetypes()
-    if out.suffix.lower().lstrip(".") not in formats:
+def picture_format(out: str | Path) -> str:
+    """The picture format ``out``'s suffix names (``png``, ``svg``, ...); an :class:`InputError` naming the
+    formats there are otherwise, so that a bad name is refused before the work that makes the picture."""
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = Path(out).suffix.lower().lstrip(".")
+    if suffix not in formats:
         raise InputError(f"{out}: pictures are written as {', '.join('.' + f for f in sorted(formats))}")
-    return write_atomic(out, lambda fh: fig.savefig(fh, format=out.suffix.lower().lstrip(".")))
+    return suffix
+
+
+def save_figure(fig, out: str | Path) -> Path:
+    """Write ``fig`` to ``out`` atomically, in the format its suffix names (see :func:`picture_format`)."""
+    out = Path(out)
+    fmt = picture_format(out)
+    fig.tight_layout()
+    return write_atomic(out, lambda fh: fig.savefig(fh, format=fmt))
 
 
 def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, start=None, goal=None,
@@ -80,7 +88,7 @@ def save_map_picture(grid: OccupancyGrid, out: str | Path, *, vehicle=None, star
     if start is not None or goal is not None:
         ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title or Path(grid.source).name, fontsize=10)
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def draw_path(ax, path: np.ndarray, color: str = "#d62728", label: str | None = None, lw: float = 1.8,
@@ -119,4 +127,4 @@ def save_plan_picture(grid: OccupancyGrid, vehicle, result, start, goal, out: st
     draw_car(ax, vehicle, goal, "#2ca02c", "goal")
     ax.legend(loc="upper right", fontsize=7, markerscale=6)
     ax.set_title(title or f"{result.planner}: {result.status}", fontsize=10)
-    return _save(fig, out)
+    return save_figure(fig, out)

@@ -29,6 +29,10 @@ def cmd_navigate(args) -> int:
                        local_planner=args.local, tracker=args.tracker, goal_radius=args.goal_radius,
                        goal_yaw_tolerance=args.goal_yaw_tolerance, time_limit=args.time_limit, seed=args.seed)
     pictures = (args.gif, args.plot, args.bag)
+    if args.plot:
+        from drlplan.viz import picture_format
+
+        picture_format(args.plot)  # a bad name is refused before the run, not after it
     warm_up()  # compile the stack's kernels first, so that the run's compute is the stack's own
     run = navigate(scenario, config, policy=policy, record=any(x is not None for x in pictures))
     frames = run.pop("frames", None)

@@ -11,6 +11,7 @@ import numpy as np
 
 from drlplan.nav.runner import Frame
 from drlplan.sim.config import SimConfig
+from drlplan.viz import save_figure
 from drlplan.world.scenarios import Scenario
 
 MAX_GIF_FRAMES = 80
@@ -57,12 +58,10 @@ def save_run_plot(scenario: Scenario, run: dict, frames: list[Frame], out: str |
     fig, ax = _figure(scenario, 120)
     _draw(ax, scenario, run, frames[-1])
     ax.legend(loc="upper right", fontsize=7)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    try:
+        return save_figure(fig, out)
+    finally:
+        plt.close(fig)
 
 
 def save_run_gif(scenario: Scenario, run: dict, frames: list[Frame], out: str | Path, fps: float = 8.0) -> Path:
