@@ -11,7 +11,7 @@ Rows (wall time per call, p50 / p99 / max in microseconds):
   policy's route (:func:`drlplan.rl.route.policy_route`) on the same cases.
 * ``control-cycle``: scan -> costmap update -> tracker -> safety gate, driving the search's path.
 
-The parts are the navigation runner's own, built by it for each case (:class:`drlplan.nav.runner._Loop`),
+The parts are the navigation runner's own, built by it for each case (:class:`drlplan.nav.runner.NavLoop`),
 so the profile times what a run executes. Beside the rows: the peak RSS and start-up time of a fresh process
 that holds only the runtime file (copied alone into a temporary folder) and makes one decision.
 """
@@ -32,7 +32,7 @@ import numpy as np
 
 from drlplan import runtime
 from drlplan.nav.route import PolicyRoute, SearchRoute
-from drlplan.nav.runner import NavConfig, _Loop
+from drlplan.nav.runner import NavConfig, NavLoop
 from drlplan.rl.policy_file import load_policy
 from drlplan.sim.simulator import throttle_for
 from drlplan.world.scenarios import Scenario, make_scenario
@@ -129,7 +129,7 @@ def planner_rows(scenarios: list[Scenario], policy, plans: int = 3, replans: int
     control cycles driving that path."""
     times: dict[str, list[float]] = {name: [] for name in PLANNER_ROWS}
     for scn in scenarios:
-        loop = _Loop(scn, NavConfig(global_planner="policy"), policy)
+        loop = NavLoop(scn, NavConfig(global_planner="policy"), policy)
         start, goal = tuple(scn.start), tuple(scn.goal)
         loop.costmap.update(np.asarray(start), loop.sim.ranges[0])
         grid = loop.costmap.grid()
@@ -154,14 +154,14 @@ def _timed(fn, *args) -> float:
     return time.perf_counter() - t0
 
 
-def _local_replan(loop: _Loop, route: np.ndarray, pose: np.ndarray):
+def _local_replan(loop: NavLoop, route: np.ndarray, pose: np.ndarray):
     """One window plan from ``pose`` as the runner makes it (crop, target on the route, search)."""
     window = loop.local.crop(loop.costmap, pose)
     target = loop.local.target(window, route, pose, loop.goal)
     return None if target is None else loop.local.plan(window, pose, target)
 
 
-def _drive(loop: _Loop, path: np.ndarray, cycles: int) -> list[float]:
+def _drive(loop: NavLoop, path: np.ndarray, cycles: int) -> list[float]:
     """Drive ``path`` for up to ``cycles`` control cycles (until the tracker finishes); the time of each
     cycle's scan -> costmap -> tracker -> gate (the simulator's step not counted)."""
     sim, car, tracker = loop.sim, loop.car, loop.tracker

@@ -286,8 +286,9 @@ class Frame(NamedTuple):
     path: np.ndarray | None  # local path (N, 4)
 
 
-class _Loop:
-    """One run's state; :func:`navigate` drives it cycle by cycle."""
+class NavLoop:
+    """One run's stack (simulator, costmap, route sources, local planner, tracker, gate) and state;
+    :func:`navigate` drives it cycle by cycle, and the profiler times its parts."""
 
     def __init__(self, scenario: Scenario, config: NavConfig, policy):
         self.config = config
@@ -495,7 +496,7 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
     ``policy`` serves the ``policy`` global planner (a loaded policy file). ``record`` adds ``frames``, what
     a picture of the run shows at every control cycle (:class:`Frame`)."""
     check_task(scenario)
-    loop = _Loop(scenario, config, policy)
+    loop = NavLoop(scenario, config, policy)
     sim, car, costmap, tracker, cfg = loop.sim, loop.car, loop.costmap, loop.tracker, config
     dt = loop.sim_config.dt
     cpu0 = time.process_time()
