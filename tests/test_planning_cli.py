@@ -33,3 +33,14 @@ def test_a_failed_plan_leaves_no_csv_of_an_earlier_run(tmp_path):
     assert res.returncode == 1 and json.loads(out.read_text())["status"] == "max_iterations"
     assert not csv.exists()
     assert f"no path, so no {csv}" in res.stdout
+
+
+def test_bench_planners_results_carry_their_provenance(tmp_path):
+    from drlplan.bench.planners import main
+
+    assert main(["--suite", "pocket", "--cases", "1", "--repeats", "1", "--no-ompl", "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "planners_pocket.json").read_text())
+    assert set(doc["provenance"]) == {"commit", "host", "command", "date"}
+    assert {r["group"] for r in doc["rows"]} == {"pocket", "open", "clutter"}
+    assert all(r["status"] == "success" for r in doc["rows"])
+    assert (tmp_path / "planners_pocket.md").read_text().startswith("Command: `drlplan bench planners --suite pocket")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import datetime
-import json
 import os
 import platform
 import subprocess
@@ -12,7 +11,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from drlplan.io.atomic import write_text_atomic
+from drlplan.io.atomic import write_json_atomic, write_text_atomic
 
 
 def quiet_sb3(model):
@@ -88,6 +87,5 @@ def write_results(out_dir: str | Path, stem: str, payload: dict, table: str) -> 
     """Write ``stem.json`` (machine-readable, with its :func:`provenance`) and ``stem.md`` (the Markdown
     table) into ``out_dir``."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(json.dumps({"provenance": provenance(), **payload}, indent=2) + "\n", out / f"{stem}.json")
+    write_json_atomic({"provenance": provenance(), **payload}, out / f"{stem}.json")
     write_text_atomic(table + "\n", out / f"{stem}.md")

@@ -29,12 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drlplan.bench.common import versions
+from drlplan.bench.common import versions, write_results
 from drlplan.bench.planner_cases import NAV2_MAPS, native_cases, pythonrobotics_case, seeded_pairs
 from drlplan.bench.ompl_planners import OMPL_PLANNERS, ompl_available, plan_with_ompl
 from drlplan.cli.args import ArgumentParser, positive_float, positive_int
 from drlplan.errors import InputError
-from drlplan.io.atomic import write_json_atomic, write_text_atomic
 from drlplan.planning import HybridAStar, PlannerParams, TwoWayHybridAStar, warm_up
 from drlplan.vehicle import get_vehicle
 
@@ -255,11 +254,10 @@ def main(argv: list[str] | None = None) -> int:
         if suite == "pocket":
             md += "\nPer case:\n\n" + per_case_table([r for r in rows if r["group"] == "pocket"]) + "\n"
         print("\n" + md)
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic({"suite": suite, "rows": rows, "summary": summary, "repeats": repeats,
-                           "threads": 1, "versions": versions("numpy", "numba", "ompl", "drlplan")},
-                          args.out / f"planners_{suite}.json")
-        write_text_atomic(md, args.out / f"planners_{suite}.md")
+        write_results(args.out, f"planners_{suite}", {"suite": suite, "rows": rows, "summary": summary,
+                                                      "repeats": repeats, "threads": 1,
+                                                      "versions": versions("numpy", "numba", "ompl", "drlplan")},
+                      md.rstrip("\n"))
     return 0
 
 
