@@ -37,14 +37,15 @@ def boxed(width_m: float, height_m: float, res: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
-@pytest.mark.parametrize("res", [0.03, 0.1])
+@pytest.mark.parametrize("res", [0.03, 0.1, 1.0])  # 1 m: MovingAI's cells, wider than the small car's turns
 def test_the_lattice_follows_the_car_not_the_map(name, res):
     car = get_vehicle(name)
     radius = car.min_turning_radius
     grid = OccupancyGrid(boxed(12 * radius, 4 * radius, res), res)
     planner = HybridAStar(grid, car)
-    fine = max(res, radius / FINE_CELLS_PER_RADIUS)
+    fine = min(max(res, radius / FINE_CELLS_PER_RADIUS), ROUTE_CELL_PER_RADIUS * radius)
     assert planner.lattice.xy_resolution == pytest.approx(fine)
+    assert planner.lattice.primitive_length < math.pi * radius / 2  # a turn of less than 90 degrees
     assert planner.lattice.angle_quantization_bins == 72
     assert planner.lattice.primitive_length == pytest.approx(default_primitive_length(radius, fine, 72))
     route = lattice_for(planner.params, radius, res, route=True)

@@ -7,7 +7,8 @@ crosses it in a few thousand, but is too coarse for the manoeuvres of a tight pa
 ``xy_resolution: None`` (the default) gives two lattices, both independent of the map's cell size:
 
 * the **fine** lattice, ``R / FINE_CELLS_PER_RADIUS`` but never finer than the map (collision is exact at the
-  map's resolution either way, a finer lattice only adds states): the lattice of short problems;
+  map's resolution either way, a finer lattice only adds states) nor coarser than the route lattice: the
+  lattice of short problems;
 * the **route** lattice, ``ROUTE_CELL_PER_RADIUS * R``, for problems whose 2D distance from start to goal
   exceeds ``LONG_ROUTE_RADII * R``; when it finds no path within ``ROUTE_ITERATION_SHARE`` of
   ``max_iterations`` (a passage its cells are too coarse for), the fine lattice searches again within the
@@ -61,8 +62,8 @@ def lattice_for(params, radius: float, map_resolution: float, route: bool = Fals
         cell = float(params.xy_resolution)
     elif route:
         cell = ROUTE_CELL_PER_RADIUS * radius
-    else:
-        cell = max(map_resolution, radius / FINE_CELLS_PER_RADIUS)
+    else:  # a map much coarser than the car (MovingAI's 1 m cells for a 0.5 m robot) keeps the route cell
+        cell = min(max(map_resolution, radius / FINE_CELLS_PER_RADIUS), ROUTE_CELL_PER_RADIUS * radius)
     bins = params.angle_quantization_bins
     if params.xy_resolution is not None and cell > radius:
         raise InputError(f"planner parameter 'xy_resolution' ({cell} m) is larger than the turning radius "

@@ -51,7 +51,8 @@ class PlannerParams:
                                                   doc="None: the vehicle's own (it may not be smaller)")
     angle_quantization_bins: int = integer(72, at_least=4, doc="heading cells per turn")
     xy_resolution: float | None = number(None, above=0, optional=True, unit="m", doc=(
-        "search cell size; None: derived from the car (planning.lattice): R / 32 but at least the map's cell, and "
+        "search cell size; None: derived from the car (planning.lattice): R / 32 but at least the map's cell (at most "
+        "0.3 R), and "
         "0.3 R for routes longer than 20 R (then R / 32 again if that finds no path); collision stays exact at "
         "the map's resolution either way, and a result's stats.lattice says which lattice it came from"))
     route_heuristic_weight: float = number(1.05, at_least=1, doc=(
