@@ -41,9 +41,10 @@ SECTIONS = [
                      "on held-out seeded cases of every scenario kind (medium and hard, 5 seeds each), with the "
                      "true map (`kinds`) and with none (`none`: the robot maps with its lidar). What it shows: "
                      "the paper's stack arrives as often as the search-only one and never touches anything, "
-                     "where the policy alone collides in about half the cases; its policy route costs about what "
-                     "a global search costs here, so the paper's 'less computing resources' holds per decision "
-                     "(the profile below), not per run."),
+                     "where the policy alone collides in about half the cases; it costs what the search-only stack "
+                     "costs per metre (its policy route about what a global search costs here), so the paper's "
+                     "'less computing resources' holds for the policy alone (5-33x less CPU per metre, the profile "
+                     "below), not for the stack that makes it safe."),
     ("nav_worlds.md", "The same arms on cylinder worlds (robot starts with no map, dense cylinders, 10 m apart, 1 m "
                       "goal radius, 100 s) and Nav2 maps with 2 hidden and 2 appearing obstacles — `drlplan bench "
                       "nav --cases 50 --suites cylinders,nav2`:"),
