@@ -171,3 +171,15 @@ def test_bad_knowledge_and_hidden_masks_are_refused():
         Costmap(world, "full", lidar=lidar, hidden=np.zeros((3, 3), dtype=bool))
     with pytest.raises(InputError, match="distance_cap"):
         CostmapParams(distance_cap=-1.0)
+
+
+def test_near_lethal_reads_what_the_distance_field_says_without_refreshing_it():
+    rng = np.random.default_rng(3)
+    data = np.zeros((60, 80), dtype=np.int8)
+    data[rng.random(data.shape) < 0.03] = 100
+    world = OccupancyGrid(data, 0.05, (-1.0, 2.0, 0.0))
+    costmap = Costmap(world, "full", lidar=lidar_geometry(36, 3.0, 0.0))
+    points = np.column_stack([rng.uniform(-1.2, 3.2, 5000), rng.uniform(1.8, 5.2, 5000)])
+    for clearance in (0.04, 0.12, 0.3):
+        expected = world.distance_field.at(points[:, 0], points[:, 1]) < clearance
+        assert np.array_equal(costmap.near_lethal(points, clearance), expected)

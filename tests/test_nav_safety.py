@@ -108,3 +108,17 @@ def test_progress_checker_needs_half_a_metre_in_ten_seconds():
     assert checker.check((0.6, 0.0, 0.0), 20.0) and not checker.check((0.6, 0.0, 0.0), 21.5)
     with pytest.raises(InputError, match="movement_time_allowance"):
         ProgressChecker(movement_time_allowance=0)
+
+
+def test_the_footprint_test_sees_an_obstacle_the_moment_a_scan_marks_it():
+    car = CAR
+    world = OccupancyGrid(np.zeros((80, 80), dtype=np.int8), 0.05)
+    costmap = Costmap(world, "none", lidar=lidar_geometry(36, 3.0, 0.0))
+    footprint = SweptFootprint(costmap, car)
+    pose = np.array([2.0, 2.0, 0.0])
+    assert not footprint.pose_hits(pose)
+    ranges = np.full(36, 3.0)
+    ranges[0] = 0.75 * car.front  # an echo inside the footprint, straight ahead of the rear axle
+    assert costmap.update(pose, ranges) > 0
+    assert footprint.pose_hits(pose)  # no snapshot to wait for
+    assert costmap.distance[40, 40 + round(0.75 * car.front / 0.05)] == 0.0  # the field is brought up to date

@@ -148,8 +148,9 @@ class Costmap:
             static &= ~hidden
         self.layers = Layers(static, np.full(world.data.shape, UNSEEN, dtype=np.int8), static.copy())
         self.cap = math.inf if params.distance_cap is None else float(params.distance_cap)
-        self.distance = np.empty(world.data.shape)
+        self._distance = np.empty(world.data.shape)
         self._bbox = np.empty(4, dtype=np.int64)
+        self._stale: list[int] | None = None  # the box of changed cells whose distances are not refreshed yet
         #: Counts the updates that changed a cell: snapshots and tests built on the costmap compare it.
         self.version = 0
         self._snapshot: tuple[int, CostmapGrid] | None = None
@@ -167,22 +168,36 @@ class Costmap:
             return np.ones(self.lethal.shape, dtype=bool)
         return self.layers.observed != UNSEEN
 
+    @property
+    def distance(self) -> np.ndarray:
+        """The (capped) distance field, metres, brought up to date with the scans first (do not write to it)."""
+        if self._stale is not None:
+            self._refresh_distance(*self._stale)
+            self._stale = None
+        return self._distance
+
     def update(self, pose, ranges) -> int:
         """Apply one scan taken at rear-axle ``pose`` (x, y, theta); returns how many cells changed between
-        free and lethal (the distance field is updated around them)."""
+        free and lethal. The distance field around them is refreshed when it is next read (the control
+        cycle's tests read the lethal cells only), so several scans between two plans cost one refresh."""
         ranges = np.ascontiguousarray(ranges, dtype=np.float64)
         if ranges.shape != self.lidar.beam_cos.shape:
             raise ValueError(f"a scan must have {self.lidar.beam_cos.shape[0]} ranges, got {ranges.shape}")
         x, y, th = (float(v) for v in pose[:3])
         changed = apply_scan_nb(self.layers, self.frame, self.lidar, x, y, th, ranges, self._bbox)
         if changed:
-            self._refresh_distance(*self._bbox)
+            box = [int(v) for v in self._bbox]
+            if self._stale is not None:
+                old = self._stale
+                box = [min(old[0], box[0]), max(old[1], box[1]), min(old[2], box[2]), max(old[3], box[3])]
+            self._stale = box
             self.version += 1
         return changed
 
     def recompute_distance(self) -> None:
         """Recompute the whole distance field from the lethal cells."""
         self._refresh_distance(0, self.lethal.shape[0] - 1, 0, self.lethal.shape[1] - 1)
+        self._stale = None
         self.version += 1
 
     def _refresh_distance(self, r0: int, r1: int, c0: int, c1: int) -> None:
@@ -192,7 +207,16 @@ class Costmap:
             grow = 0
         else:
             grow = int(math.ceil(self.cap / self.frame.resolution))
-        distance_window_nb(self.lethal, self.distance, r0, r1, c0, c1, grow, self.frame.resolution, self.cap)
+        distance_window_nb(self.lethal, self._distance, r0, r1, c0, c1, grow, self.frame.resolution, self.cap)
+
+    def near_lethal(self, points: np.ndarray, clearance: float) -> np.ndarray:
+        """Per world point ``(N, >=2)``: whether the centre of its cell is closer than ``clearance`` to a lethal
+        cell's centre (or to the ring outside the map), as ``distance_field().at(x, y) < clearance`` says for a
+        clearance under the cap, but read from the lethal layer, so it needs no refreshed distance field."""
+        pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64)[:, :2])
+        out = np.zeros(pts.shape[0], dtype=np.bool_)
+        _near_lethal_nb(self.lethal, self.frame, pts, float(clearance), out)
+        return out
 
     def distance_field(self) -> DistanceField:
         """A snapshot of the (capped) distance field."""
@@ -341,6 +365,30 @@ def _envelope_row(f, out, z, v):
             j += 1
         d = q - v[j]
         out[q] = d * d + f[v[j]]
+
+
+@njit(cache=True)
+def _near_lethal_nb(lethal, frame, points, clearance, out):
+    h, w = lethal.shape
+    res = frame.resolution
+    reach = int(math.ceil(clearance / res))
+    limit = (clearance / res) ** 2
+    for k in range(points.shape[0]):
+        c = int(math.floor((points[k, 0] - frame.origin_x) / res))
+        r = int(math.floor((points[k, 1] - frame.origin_y) / res))
+        if not (0 <= r < h and 0 <= c < w):
+            out[k] = True  # outside the map: the distance field reads 0 there
+            continue
+        for rr in range(r - reach, r + reach + 1):
+            for cc in range(c - reach, c + reach + 1):
+                if (rr - r) ** 2 + (cc - c) ** 2 >= limit:
+                    continue
+                if not (0 <= rr < h and 0 <= cc < w) or lethal[rr, cc]:
+                    if rr >= -1 and rr <= h and cc >= -1 and cc <= w:  # the ring outside counts, no further
+                        out[k] = True
+                        break
+            if out[k]:
+                break
 
 
 @njit(cache=True)

@@ -15,7 +15,7 @@ from numba import njit
 
 from drlplan.nav.costmap import Costmap
 from drlplan.vehicle import Vehicle
-from drlplan.world.collision import exact_hit_nb, exact_inputs
+from drlplan.world.collision import exact_cell_inputs, exact_hit_nb
 from drlplan.world.sweep import swept_hit_nb
 
 
@@ -26,26 +26,20 @@ class SweptFootprint:
         self.costmap = costmap
         self.vehicle = vehicle
         self.inflation = float(inflation)
-        self._version = -1
-        self._inputs: tuple = ()
+        #: The exact test's kernel inputs, on the costmap's live lethal layer (every test reads it as it is).
+        self.inputs = exact_cell_inputs(costmap.lethal, costmap.world, vehicle, self.inflation)
         self._corners = np.empty((4, 2))
-
-    def _kernel_inputs(self) -> tuple:
-        if self._version != self.costmap.version:
-            self._inputs = exact_inputs(self.costmap.grid(), self.vehicle, self.inflation)
-            self._version = self.costmap.version
-        return self._inputs
 
     def pose_hits(self, pose) -> bool:
         """Whether the footprint at ``pose`` touches a lethal cell or leaves the map."""
-        arrays, scalars = self._kernel_inputs()
+        arrays, scalars = self.inputs
         return bool(exact_hit_nb(float(pose[0]), float(pose[1]), float(pose[2]), arrays, scalars, self._corners))
 
     def arc_hits(self, pose, speed: float, steer: float, duration: float) -> bool:
         """Whether the footprint touches a lethal cell (or leaves the map) anywhere along the arc that
         ``(speed, steer)`` drives from ``pose`` in ``duration`` seconds, its end included; a command that does
         not move tests the pose itself."""
-        arrays, scalars = self._kernel_inputs()
+        arrays, scalars = self.inputs
         ds = float(speed) * float(duration)
         kappa = math.tan(float(steer)) / self.vehicle.wheelbase
         return bool(_arc_hits(float(pose[0]), float(pose[1]), float(pose[2]), kappa, ds, arrays, scalars,

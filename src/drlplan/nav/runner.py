@@ -40,7 +40,7 @@ from drlplan.nav.costmap import (Costmap, CostmapGrid, CostmapParams, distance_w
                                  lidar_geometry)
 from drlplan.nav.footprint import SweptFootprint
 from drlplan.nav.pure_pursuit import RegulatedPurePursuit
-from drlplan.nav.route import GridRoute, PolicyRoute, RouteServer, SearchRoute, past, route_blocked
+from drlplan.nav.route import GridRoute, PolicyRoute, RouteServer, SearchRoute, past
 from drlplan.nav.safety import GATED, GoalChecker, ProgressChecker, SafetyGate
 from drlplan.nav.stanley import Stanley
 from drlplan.nav.tracker import BLOCKED, Command, Tracker
@@ -358,7 +358,8 @@ class NavLoop:
         self.route_version = self.costmap.version
         near = int(np.argmin(np.hypot(self.route[:, 0] - pose[0], self.route[:, 1] - pose[1])))
         ahead = self.route[near:]
-        return route_blocked(self.costmap.grid(), ahead, self.routes.clearance, past(ahead, self.car.length))
+        rest = ahead[past(ahead, self.car.length):]
+        return bool(self.costmap.near_lethal(rest, self.routes.clearance).any())
 
     def replan_route(self, pose, t: float) -> None:
         if t < self.next_route_t:
@@ -521,7 +522,7 @@ def navigate(scenario: Scenario, config: NavConfig = NavConfig(), policy=None, r
         cycle, cycle_cpu = time.perf_counter() - c0, time.thread_time() - k0
         # --- replanning
         path = loop.path
-        blocked = path is not None and costmap.version != loop.path_version and _rest_blocked(costmap, car, tracker)
+        blocked = path is not None and costmap.version != loop.path_version and _rest_blocked(loop.footprint, tracker)
         if loop.backing_up:
             if not (blocked or stopped or tracker.done):
                 blocked = False
@@ -625,11 +626,11 @@ def _min_clearance(world, vehicle: Vehicle, poses: np.ndarray) -> float:
     return float(max(d.min(), 0.0))
 
 
-def _rest_blocked(costmap: Costmap, vehicle: Vehicle, tracker: Tracker) -> bool:
+def _rest_blocked(footprint: SweptFootprint, tracker: Tracker) -> bool:
     """Whether the footprint swept along the rest of the tracked path touches a lethal cell now."""
     if tracker.segment is None:
         return False
-    arrays, scalars = exact_inputs(costmap.grid(), vehicle)
+    arrays, scalars = footprint.inputs
     for k, seg in enumerate(tracker.segments[tracker.index:]):
         start = tracker.last.index if (k == 0 and tracker.last is not None) else 0
         poses = seg.poses[start:]

@@ -78,6 +78,20 @@ def exact_inputs(grid: OccupancyGrid, vehicle, inflation: float = 0.0) -> tuple[
     return _kernel_inputs(grid, geom, np.zeros((1, 1)), np.zeros(1), 0.0, 0.0)
 
 
+def exact_cell_inputs(obstacles: np.ndarray, like: OccupancyGrid, vehicle, inflation: float = 0.0) -> tuple:
+    """:func:`exact_inputs` for a boolean obstacle mask on ``like``'s cells (its extent, resolution and origin;
+    its own cells and polygons are not used). The mask is held, not copied, so each test reads it as it is
+    then: a costmap's live layer needs no snapshot per change."""
+    if obstacles.shape != like.data.shape or obstacles.dtype != np.bool_ or not obstacles.flags.c_contiguous:
+        raise ValueError("the obstacle mask must be a C-contiguous bool array of the grid's shape")
+    arrays, scalars = exact_inputs(like, vehicle, inflation)
+    if like.polygons:  # decide against the mask, not the polygons
+        empty = pack_polygons([])
+        arrays = arrays[:4] + (*empty, _bounds(*empty)) + arrays[7:]
+        scalars = scalars[:5] + (False,)
+    return arrays[:1] + (obstacles,) + arrays[2:], scalars
+
+
 def exact_collides_cells(grid: OccupancyGrid, vehicle, poses, inflation: float = 0.0) -> np.ndarray:
     """Exact test of the footprint rectangle against the grid's obstacle squares and the map's border."""
     p = _as_poses(poses)
