@@ -43,7 +43,7 @@ SECTIONS = [
                      "the paper's stack arrives as often as the search-only one and never touches anything, "
                      "where the policy alone collides in about half the cases; it costs what the search-only stack "
                      "costs per metre (its policy route about what a global search costs here), so the paper's "
-                     "'less computing resources' holds for the policy alone (5-33x less CPU per metre, the profile "
+                     "'less computing resources' holds for the policy alone (5-29x less CPU per metre, the profile "
                      "below), not for the stack that makes it safe."),
     ("nav_worlds.md", "The same arms on cylinder worlds (robot starts with no map, dense cylinders, 10 m apart, 1 m "
                       "goal radius, 100 s) and Nav2 maps with 2 hidden and 2 appearing obstacles — `drlplan bench "
