@@ -12,8 +12,9 @@ Two layers, combined as in Nav2's layered costmap (a cell is lethal when either 
 Scans are applied by one compiled kernel (an Amanatides-Woo walk per beam). The costmap keeps the Euclidean
 distance field of its lethal cells, in the convention of :class:`~drlplan.world.distance_field.DistanceField`
 (centre to centre, the map's border an obstacle), *capped* at ``distance_cap``: a capped field changes only
-within the cap of a changed cell, so an update recomputes it (exactly, by the separable transform of
-Felzenszwalb and Huttenlocher) in a window around the cells that changed instead of over the whole map.
+within the cap of a changed cell, so it is recomputed (exactly, by the separable transform of Felzenszwalb
+and Huttenlocher) in a window around the cells that changed instead of over the whole map, when it is next
+read: the control cycle's own tests read the lethal layer, so the scans between two plans cost one refresh.
 Planners read clearance only up to their ``clearance_scale`` (1 m by default) and footprint discs much
 less, so the cap changes no plan as long as it stays above those.
 
