@@ -307,19 +307,8 @@ def shot(ax, ay, ath, bx, by, bth, dir_in, dir_out, max_cost, settings, collisio
         total += abs(lengths[i])
     if total * radius > settings.max_shot_length:
         return False, np.inf, n
-    cost = 0.0
-    prev_dir = dir_in
-    prev_kappa = 0.0
-    has_prev = dir_in != 0.0
-    for i in range(n):
-        if lengths[i] == 0.0:
-            continue
-        d = 1.0 if lengths[i] > 0.0 else -1.0
-        kappa = types[i] / radius
-        cost += motion_cost_nb(cost_model, abs(lengths[i]) * radius, kappa, d, prev_kappa, prev_dir, has_prev)
-        prev_dir, prev_kappa, has_prev = d, kappa, True
-    if dir_out != 0.0 and has_prev and dir_out != prev_dir:
-        cost += cost_model.cusp_penalty
+    cost = _curve_cost(n, types, lengths, work, radius, cost_model, dir_in, dir_out, collision_arrays,
+                       collision_scalars, False)
     if cost >= max_cost:
         return False, np.inf, n
     # Collision check in steps at most ``check_step`` metres long (segment i split into m_i equal parts), each
@@ -361,17 +350,18 @@ def shot(ax, ay, ath, bx, by, bth, dir_in, dir_out, max_cost, settings, collisio
                 return False, np.inf, n
         span //= 2
     if cost_model.cost_penalty > 0.0:
-        cost = _clearance_weighted_cost(n, types, lengths, work, radius, cost_model, dir_in, dir_out,
-                                        collision_arrays, collision_scalars)
+        cost = _curve_cost(n, types, lengths, work, radius, cost_model, dir_in, dir_out, collision_arrays,
+                           collision_scalars, True)
         if cost >= max_cost:
             return False, np.inf, n
     return True, cost, n
 
 
 @njit(cache=True)
-def _clearance_weighted_cost(n, types, lengths, work, radius, cost_model, dir_in, dir_out, collision_arrays,
-                             collision_scalars):
-    """The cost of :func:`shot`'s curve with the clearance term, each of its checked steps (``work``) a piece."""
+def _curve_cost(n, types, lengths, work, radius, cost_model, dir_in, dir_out, collision_arrays, collision_scalars,
+                clearance):
+    """The cost of :func:`shot`'s curve: each segment one piece of motion, or (``clearance``) each of its checked
+    steps (``work``) a piece with the clearance term; the gear change against ``dir_in`` / ``dir_out``."""
     cost = 0.0
     prev_dir = dir_in
     prev_kappa = 0.0
@@ -381,12 +371,16 @@ def _clearance_weighted_cost(n, types, lengths, work, radius, cost_model, dir_in
             continue
         d = 1.0 if lengths[i] > 0.0 else -1.0
         kappa = types[i] / radius
-        m_i = int(work[3, i])
-        ds = abs(lengths[i]) * radius / m_i
-        for j in range(1, m_i + 1):  # the segment's steps: its penalties, the cusp on the first alone
-            x, y, th = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (j / m_i), radius)
-            cost += motion_cost_nb(cost_model, ds, kappa, d, prev_kappa, prev_dir if j == 1 else d, has_prev) \
-                * clearance_factor_nb(cost_model, pose_clearance_nb(x, y, th, collision_arrays, collision_scalars))
+        if not clearance:
+            cost += motion_cost_nb(cost_model, abs(lengths[i]) * radius, kappa, d, prev_kappa, prev_dir, has_prev)
+        else:
+            m_i = int(work[3, i])
+            ds = abs(lengths[i]) * radius / m_i
+            for j in range(1, m_i + 1):  # the segment's steps: its penalties, the cusp on the first alone
+                x, y, th = advance_nb(work[0, i], work[1, i], work[2, i], types[i], lengths[i] * (j / m_i), radius)
+                cost += motion_cost_nb(cost_model, ds, kappa, d, prev_kappa, prev_dir if j == 1 else d, has_prev) \
+                    * clearance_factor_nb(cost_model, pose_clearance_nb(x, y, th, collision_arrays,
+                                                                        collision_scalars))
         prev_dir, prev_kappa, has_prev = d, kappa, True
     if dir_out != 0.0 and has_prev and dir_out != prev_dir:
         cost += cost_model.cusp_penalty
