@@ -105,17 +105,28 @@ def test_a_yaw_tolerance_asked_is_met_at_the_end():
     assert run["final_yaw_error_rad"] == pytest.approx(yaw)
 
 
-def test_after_the_warm_up_a_first_run_has_no_slow_first_cycles():
-    # Loading the cycle's kernels once put some 20 ms of CPU into the first cycles of a process's first run.
-    script = ("from drlplan.nav.warmup import warm_up\n"
+def test_after_the_warm_up_a_first_run_compiles_and_loads_no_kernel():
+    # Loading the cycle's kernels once put some 20 ms of CPU into the first cycles of a process's first run:
+    # after warm_up(), no compiled kernel of the package gains a signature during a run.
+    script = ("import sys\n"
+              "from numba.core.registry import CPUDispatcher\n"
+              "from drlplan.nav.warmup import warm_up\n"
               "from drlplan.nav.runner import NavConfig, navigate\n"
               "from drlplan.world.scenarios import make_scenario\n"
+              "def compiled():\n"
+              "    return {f'{o.py_func.__module__}.{o.py_func.__qualname__}': len(o.signatures)\n"
+              "            for n, m in list(sys.modules.items()) if n.startswith('drlplan')\n"
+              "            for o in vars(m).values() if isinstance(o, CPUDispatcher)}\n"
               "warm_up()\n"
+              "before = compiled()\n"
               "run = navigate(make_scenario('open', 1000, None, 'medium'), NavConfig(time_limit=10.0))\n"
-              "print(run['compute']['cycle_cpu_ms']['max'])\n")
+              "after = compiled()\n"
+              "print(run['status'], len(before), *sorted(k for k in after if after[k] != before.get(k, 0)))\n")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
                           env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    assert float(done.stdout.split()[-1]) < 5.0
+    words = done.stdout.split()
+    assert words[0] == "success" and int(words[1]) > 20  # the run arrived, and the kernels were seen
+    assert words[2:] == []  # none compiled or loaded during the run
 
 
 def test_a_local_replans_searches_share_one_budget():
